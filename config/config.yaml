@@ -1,0 +1,70 @@
+# sandrepro: every parameter of Zhang, Nadimi & Lewis (Wear 2024, 205232) and its case list.
+# Units: mm, N, MPa, tonne, s (Abaqus-consistent). Validated against
+# workflow/schemas/config.schema.yaml; see docs/config.md for each open choice.
+
+materials:
+  rail:      {E: 210000.0, nu: 0.30, density: 7.8e-9}    # Table 2: steel
+  particle:  {E: 63000.0,  nu: 0.22, density: 2.5e-9}    # Table 2: quartz
+
+cohesive:                     # Table 2: cohesive interface elements (COH2D4)
+  k_n: 63000.0                # N/mm^3
+  k_s: 31500.0                # N/mm^3
+  N_max: 25.0                 # MPa, normal strength
+  S_max: 12.0                 # MPa, shear strength
+  G_n: 0.1                    # N/mm, mode I fracture energy
+  G_s: 0.2                    # N/mm, mode II fracture energy
+  eta: 2.0                    # Benzeggagh-Kenane exponent
+
+wheel:
+  radius: 500.0               # mm, derived: 0.242 rad = 1.1 * 110 mm / R
+  load: 60000.0               # N per mm thickness (60 kN, plane strain, 1 mm)
+  travel: 110.0               # mm of wheel-centre travel
+  slip_rotation: 0.242        # rad over the travel under traction (10 % slip)
+
+rail:
+  depth: 50.0                 # mm, encastre bottom
+  x_min: -60.0                # mm, rail start (wheel's initial contact point at x = 0)
+  x_max: 180.0                # mm, rail end: contact patch (+-13 mm) stays on the rail
+  fine_x_min: 45.0            # mm, start of the stretch that fragments can reach
+  fine_x_max: 130.0           # mm, end of that stretch
+  fine_size: 0.1              # mm, surface size on the fine stretch
+  surface_size: 1.0           # mm, surface size elsewhere
+  depth_size: 4.0             # mm, size at depth
+  grading_distance: 15.0      # mm, depth over which the size grows to depth_size
+
+particles:
+  start: 55.0                 # mm, first particle centre ahead of the initial contact point
+  initial_gap: 0.0            # mm between particle bottom and rail top
+  row_gap: 1.0                # mm, surface-to-surface gap of multi-particle rows (Fig. 9 not in text)
+
+mesh:
+  element_size: 0.1           # mm, every particle
+  algorithm: 6                # gmsh Frontal-Delaunay
+  boundary_seed_factor: 1.15  # boundary spacing / element size (calibrated to Table 3)
+
+friction:
+  particle: 0.5               # wheel-fragment, fragment-rail, fragment-fragment
+  wheel_rail: 0.0             # frictionless
+
+cases:
+  - {study: size, label: 0.71mm, operation: traction, particle: {diameter: 0.71}}
+  - {study: size, label: 1.00mm, operation: traction, particle: {diameter: 1.00}}
+  - {study: size, label: 2.00mm, operation: traction, particle: {diameter: 2.00}}
+  - {study: size, label: 0.71mm, operation: braking, particle: {diameter: 0.71}}
+  - {study: size, label: 1.00mm, operation: braking, particle: {diameter: 1.00}}
+  - {study: size, label: 2.00mm, operation: braking, particle: {diameter: 2.00}}
+  - {study: size, label: 2.80mm, operation: braking, particle: {diameter: 2.80}}
+  - {study: shape, label: 1to1, operation: traction, particle: {axes: [1.00, 1.00]}}
+  - {study: shape, label: 2to1, operation: traction, particle: {axes: [1.36, 0.68]}}
+  - {study: shape, label: 3to1, operation: traction, particle: {axes: [1.80, 0.60]}}
+  - {study: shape, label: 4to1, operation: traction, particle: {axes: [2.00, 0.50]}}
+  - {study: shape, label: 1to1, operation: braking, particle: {axes: [1.00, 1.00]}}
+  - {study: shape, label: 2to1, operation: braking, particle: {axes: [1.36, 0.68]}}
+  - {study: shape, label: 3to1, operation: braking, particle: {axes: [1.80, 0.60]}}
+  - {study: shape, label: 4to1, operation: braking, particle: {axes: [2.00, 0.50]}}
+  - {study: number, label: case1, operation: traction, particle: {diameter: 2.00}, count: 1}
+  - {study: number, label: case2, operation: traction, particle: {diameter: 1.00}, count: 4}
+  - {study: number, label: case3, operation: traction, particle: {diameter: 0.71}, count: 8}
+  - {study: number, label: case1, operation: braking, particle: {diameter: 2.00}, count: 1}
+  - {study: number, label: case2, operation: braking, particle: {diameter: 1.00}, count: 4}
+  - {study: number, label: case3, operation: braking, particle: {diameter: 0.71}, count: 8}

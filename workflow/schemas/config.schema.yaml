@@ -1,0 +1,119 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: sandrepro configuration
+description: >
+  Every parameter of the paper and the case list. Units: mm, N, MPa, tonne, s.
+  The paper's own values are required; open choices have defaults filled in here.
+type: object
+additionalProperties: false
+required: [materials, cohesive, wheel, rail, particles, friction, cases]
+
+$defs:
+  positive: {type: number, exclusiveMinimum: 0}
+  material:
+    type: object
+    additionalProperties: false
+    required: [E, nu, density]
+    properties:
+      E: {type: number, exclusiveMinimum: 0, description: "Young's modulus, MPa"}
+      nu: {type: number, minimum: 0, exclusiveMaximum: 0.5, description: "Poisson's ratio"}
+      density: {type: number, exclusiveMinimum: 0, description: "t/mm^3"}
+
+properties:
+  materials:
+    type: object
+    additionalProperties: false
+    required: [rail, particle]
+    properties:
+      rail: {$ref: "#/$defs/material"}
+      particle: {$ref: "#/$defs/material"}
+
+  cohesive:
+    type: object
+    additionalProperties: false
+    required: [k_n, k_s, N_max, S_max, G_n, G_s, eta]
+    properties:
+      k_n: {type: number, exclusiveMinimum: 0, description: "normal stiffness, N/mm^3"}
+      k_s: {type: number, exclusiveMinimum: 0, description: "shear stiffness, N/mm^3"}
+      N_max: {type: number, exclusiveMinimum: 0, description: "normal strength, MPa"}
+      S_max: {type: number, exclusiveMinimum: 0, description: "shear strength, MPa"}
+      G_n: {type: number, exclusiveMinimum: 0, description: "mode I fracture energy, N/mm"}
+      G_s: {type: number, exclusiveMinimum: 0, description: "mode II fracture energy, N/mm"}
+      eta: {type: number, exclusiveMinimum: 0, description: "Benzeggagh-Kenane exponent"}
+
+  wheel:
+    type: object
+    additionalProperties: false
+    required: [radius, load, travel, slip_rotation]
+    properties:
+      radius: {type: number, exclusiveMinimum: 0, description: "mm"}
+      load: {type: number, exclusiveMinimum: 0, description: "N per mm thickness"}
+      travel: {type: number, exclusiveMinimum: 0, description: "mm"}
+      slip_rotation: {type: number, minimum: 0, description: "rad over the travel (traction)"}
+
+  rail:
+    type: object
+    additionalProperties: false
+    required: [depth]
+    properties:
+      depth: {type: number, exclusiveMinimum: 0, description: "mm"}
+      x_min: {type: number, default: -60.0, description: "mm"}
+      x_max: {type: number, default: 180.0, description: "mm"}
+      fine_x_min: {type: number, default: 45.0, description: "mm"}
+      fine_x_max: {type: number, default: 130.0, description: "mm"}
+      fine_size: {type: number, exclusiveMinimum: 0, default: 0.1, description: "mm"}
+      surface_size: {type: number, exclusiveMinimum: 0, default: 1.0, description: "mm"}
+      depth_size: {type: number, exclusiveMinimum: 0, default: 4.0, description: "mm"}
+      grading_distance: {type: number, exclusiveMinimum: 0, default: 15.0, description: "mm"}
+
+  particles:
+    type: object
+    additionalProperties: false
+    required: [start]
+    properties:
+      start: {type: number, exclusiveMinimum: 0, description: "mm ahead of the initial contact point"}
+      initial_gap: {type: number, minimum: 0, default: 0.0, description: "mm"}
+      row_gap: {type: number, minimum: 0, default: 1.0, description: "mm, surface to surface"}
+
+  mesh:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      element_size: {type: number, exclusiveMinimum: 0, default: 0.1, description: "mm"}
+      algorithm: {type: integer, enum: [1, 2, 5, 6, 7, 8, 9], default: 6}
+      boundary_seed_factor: {type: number, exclusiveMinimum: 0, default: 1.15}
+
+  friction:
+    type: object
+    additionalProperties: false
+    required: [particle]
+    properties:
+      particle: {type: number, minimum: 0, maximum: 1, description: "Coulomb coefficient"}
+      wheel_rail: {type: number, minimum: 0, maximum: 1, default: 0.0}
+
+  cases:
+    type: array
+    minItems: 1
+    items:
+      type: object
+      additionalProperties: false
+      required: [study, label, operation, particle]
+      properties:
+        study: {type: string, enum: [size, shape, number]}
+        label: {type: string, pattern: "^[A-Za-z0-9.]+$"}
+        operation: {type: string, enum: [traction, braking]}
+        count: {type: integer, minimum: 1, default: 1}
+        particle:
+          type: object
+          additionalProperties: false
+          oneOf:
+            - required: [diameter]
+            - required: [axes]
+          properties:
+            diameter: {type: number, exclusiveMinimum: 0, description: "mm"}
+            axes:
+              type: array
+              minItems: 2
+              maxItems: 2
+              items: {type: number, exclusiveMinimum: 0}
+              description: "full major and minor axes, mm, major first"
