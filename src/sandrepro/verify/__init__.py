@@ -1,0 +1,118 @@
+"""Verification suite: each case compares the solver with an exact or analytical answer.
+
+``run(name, **params) -> dict`` returns
+``{"name", "passed", "checks": [{"quantity", "measured", "reference", "rel_error", "tolerance"}]}``.
+Every case takes its physical parameters as keyword arguments with the paper's
+values as defaults. Case modules register themselves in ``CASES`` through
+:func:`register`; :func:`main` is what ``sandrepro verify`` calls.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+from collections.abc import Callable
+
+CASES: dict[str, Callable[..., dict]] = {}
+
+# Modules that define cases; imported on first use so the CLI starts fast.
+_CASE_MODULES = ("sandrepro.verify.bulk", "sandrepro.verify.cohesive", "sandrepro.verify.fracture")
+
+
+def register(name: str):
+    """Decorator: add a case function under ``name``."""
+
+    def deco(fn):
+        CASES[name] = fn
+        return fn
+
+    return deco
+
+
+def _load_all() -> None:
+    for mod in _CASE_MODULES:
+        try:
+            importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            if exc.name != mod:
+                raise
+
+
+def check(quantity: str, measured: float, reference: float, tolerance: float,
+          absolute: bool = False) -> dict:
+    """One check; ``rel_error = |measured - reference| / |reference|`` (or absolute error)."""
+    measured, reference = float(measured), float(reference)
+    err = abs(measured - reference)
+    if not absolute:
+        err = err / abs(reference) if reference != 0 else (0.0 if err == 0 else float("inf"))
+    return {
+        "quantity": quantity,
+        "measured": measured,
+        "reference": reference,
+        "rel_error": err,
+        "tolerance": float(tolerance),
+        "passed": bool(err <= tolerance),
+    }
+
+
+def result(name: str, checks: list[dict], **extra) -> dict:
+    """Assemble a case result; passed when every check passed."""
+    out = {"name": name, "passed": all(c["passed"] for c in checks), "checks": checks}
+    out.update(extra)
+    return out
+
+
+def names() -> list[str]:
+    _load_all()
+    return list(CASES)
+
+
+def run(name: str, **params) -> dict:
+    """Run verification case ``name`` with parameters overriding its defaults."""
+    _load_all()
+    if name not in CASES:
+        raise KeyError(f"unknown verification case {name!r}; known: {', '.join(CASES)}")
+    return CASES[name](**params)
+
+
+def _parse_value(text: str):
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    if "," in text:
+        return [_parse_value(t) for t in text.split(",")]
+    return text
+
+
+def main(case_names: list[str], overrides: list[str], as_json: bool) -> int:
+    """CLI entry: run the named cases (all when empty); exit code 0 when all pass."""
+    _load_all()
+    params = {}
+    for item in overrides:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set expects key=value, got {item!r}")
+        params[key] = _parse_value(value)
+    selected = case_names or list(CASES)
+    results = []
+    for name in selected:
+        if name not in CASES:
+            raise KeyError(f"unknown verification case {name!r}; known: {', '.join(CASES)}")
+        import inspect
+
+        accepted = inspect.signature(CASES[name]).parameters
+        kw = {k: v for k, v in params.items() if k in accepted}
+        results.append(run(name, **kw))
+    if as_json:
+        print(json.dumps(results, indent=2))
+    else:
+        for r in results:
+            print(f"{'PASS' if r['passed'] else 'FAIL'}  {r['name']}")
+            for c in r["checks"]:
+                print(
+                    f"    {c['quantity']}: measured {c['measured']:.6g}, reference "
+                    f"{c['reference']:.6g}, error {c['rel_error']:.3g} (tolerance {c['tolerance']:.3g})"
+                )
+    return 0 if all(r["passed"] for r in results) else 1
