@@ -105,6 +105,10 @@ def mesh_ellipse(
         gmsh.option.setNumber("Mesh.Algorithm", algorithm)
         gmsh.model.mesh.generate(2)
         nodes, tri = _triangles_from_gmsh(gmsh)
+    # The boundary polygon need not have a node on every axis extreme: shift it
+    # so that its lowest node and its horizontal mid-extent match the ellipse's.
+    nodes[:, 0] += center[0] - 0.5 * (nodes[:, 0].min() + nodes[:, 0].max())
+    nodes[:, 1] += (center[1] - minor / 2.0) - nodes[:, 1].min()
     from .cohesive_insertion import orient_counterclockwise
 
     return nodes, orient_counterclockwise(nodes, tri)

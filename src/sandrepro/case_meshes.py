@@ -1,0 +1,96 @@
+"""Meshes of the configured paper cases: particles placed on the rail, and the rail.
+
+Thin glue between the validated config (:mod:`sandrepro.config`) and the meshers
+(:mod:`sandrepro.mesh`). Lengths in mm.
+"""
+
+from __future__ import annotations
+
+from .cohesive_insertion import CohesiveMesh
+from .config import Case, get_case
+from .mesh import ParticleSpec, RailMesh, mesh_particles, mesh_rail, particle_centres
+
+#: Table 3 of the paper: (label, full major axis, full minor axis, CPE3 count at 0.1 mm).
+TABLE3 = (
+    ("circle 0.71 mm", 0.71, 0.71, 92),
+    ("circle 1.00 mm", 1.00, 1.00, 179),
+    ("circle 2.00 mm", 2.00, 2.00, 733),
+    ("circle 2.80 mm", 2.80, 2.80, 1388),
+    ("ellipse 2:1", 1.36, 0.68, 170),
+    ("ellipse 3:1", 1.80, 0.60, 186),
+    ("ellipse 4:1", 2.00, 0.50, 174),
+)
+
+#: Section 3.4: multi-particle totals of CPE3 elements.
+MULTI_PARTICLE_TOTALS = {"case1": 733, "case2": 716, "case3": 736}
+
+
+def _mesh_options(config: dict) -> dict:
+    m = config.get("mesh", {})
+    return {
+        "size": m.get("element_size", 0.1),
+        "algorithm": m.get("algorithm", 6),
+        "boundary_seed_factor": m.get("boundary_seed_factor", 1.15),
+    }
+
+
+def particle_layout(config: dict, specs: tuple[ParticleSpec, ...] | list[ParticleSpec]):
+    """Centres (n, 2) mm of ``specs`` on the rail as the config places them."""
+    p = config["particles"]
+    return particle_centres(list(specs), p["start"], p.get("row_gap", 1.0), p.get("initial_gap", 0.0))
+
+
+def case_particle_mesh(config: dict, case: str | Case) -> CohesiveMesh:
+    """Cohesive particle mesh of a configured case, placed on the rail."""
+    if isinstance(case, str):
+        case = get_case(config, case)
+    centres = particle_layout(config, case.particles)
+    return mesh_particles(list(case.particles), centres, **_mesh_options(config))
+
+
+def single_particle_mesh(config: dict, spec: ParticleSpec) -> CohesiveMesh:
+    """Cohesive mesh of one particle placed at the configured start."""
+    return mesh_particles([spec], particle_layout(config, [spec]), **_mesh_options(config))
+
+
+def rail_mesh(config: dict) -> RailMesh:
+    """Graded rail mesh from ``config['rail']``."""
+    r = config["rail"]
+    return mesh_rail(
+        x_min=r["x_min"],
+        x_max=r["x_max"],
+        depth=r["depth"],
+        fine_x_min=r["fine_x_min"],
+        fine_x_max=r["fine_x_max"],
+        fine_size=r["fine_size"],
+        surface_size=r["surface_size"],
+        depth_size=r["depth_size"],
+        grading_distance=r["grading_distance"],
+        algorithm=config.get("mesh", {}).get("algorithm", 6),
+    )
+
+
+def particle_label(spec: ParticleSpec) -> str:
+    """File-safe label: ``circle_2.00mm`` or ``ellipse_1.80x0.60mm``."""
+    if spec.major == spec.minor:
+        return f"circle_{spec.major:.2f}mm"
+    return f"ellipse_{spec.major:.2f}x{spec.minor:.2f}mm"
+
+
+def configured_particles(config: dict) -> dict[str, ParticleSpec]:
+    """Every distinct particle shape used by the configured cases, by label."""
+    from .config import cases
+
+    out: dict[str, ParticleSpec] = {}
+    for case in cases(config).values():
+        for spec in case.particles:
+            out.setdefault(particle_label(spec), spec)
+    return out
+
+
+def paper_count(spec: ParticleSpec) -> int | None:
+    """Table 3 CPE3 count of a particle of these axes, or None if not in the table."""
+    for _, major, minor, count in TABLE3:
+        if abs(major - spec.major) < 1e-9 and abs(minor - spec.minor) < 1e-9:
+            return count
+    return None

@@ -1,0 +1,199 @@
+"""Command line: ``sandrepro cases | mesh | verify | bench``.
+
+Errors the user can fix (bad config, unknown case, unwritable path, bad mesh
+file) print one line to stderr and exit with status 2; ``--debug`` shows the
+traceback instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import __version__
+
+
+class UserError(Exception):
+    """An error the user can fix; printed as one line."""
+
+
+def _load_config(path: str | None) -> dict:
+    from . import config as cfg
+
+    return cfg.load(Path(path) if path else _default_config())
+
+
+def _default_config() -> Path:
+    here = Path("config/config.yaml")
+    if here.is_file():
+        return here
+    from .config import default_config_path
+
+    return default_config_path()
+
+
+def _mesh_summary(mesh) -> dict:
+    from .cohesive_insertion import CohesiveMesh
+
+    out = {"n_triangles": mesh.n_triangles, "n_nodes": mesh.n_nodes}
+    if isinstance(mesh, CohesiveMesh):
+        out["n_cohesive"] = mesh.n_cohesive
+        out["n_particles"] = mesh.n_particles
+        out["n_boundary_edges"] = int(mesh.boundary_edges.shape[0])
+    else:
+        lengths = mesh.edge_lengths()
+        out["n_cohesive"] = 0
+        out["smallest_edge_mm"] = float(lengths.min())
+        out["largest_edge_mm"] = float(lengths.max())
+    return out
+
+
+def _check_writable(path: Path) -> None:
+    parent = path.resolve().parent
+    if not parent.is_dir():
+        raise UserError(f"cannot write {path}: directory {parent} does not exist")
+    import os
+
+    if not os.access(parent, os.W_OK):
+        raise UserError(f"cannot write {path}: directory {parent} is not writable")
+
+
+def _emit_mesh(mesh, args, config: dict | None) -> int:
+    from .mesh_io import write_mesh
+
+    if args.output:
+        out = Path(args.output)
+        _check_writable(out)
+        extra = {}
+        if out.suffix.lower() == ".inp" and config is not None:
+            extra = {"material": config["materials"]["particle"], "cohesive": config["cohesive"]}
+        try:
+            write_mesh(mesh, out, **extra)
+        except (ValueError, OSError) as exc:
+            raise UserError(f"cannot write {out}: {exc}") from None
+    summary = _mesh_summary(mesh)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(", ".join(f"{k} {v}" for k, v in summary.items()))
+    return 0
+
+
+def cmd_cases(args) -> int:
+    from .config import cases
+
+    config = _load_config(args.config)
+    for name, case in cases(config).items():
+        dims = ", ".join(
+            f"{p.major:g} mm" if p.major == p.minor else f"{p.major:g}/{p.minor:g} mm"
+            for p in case.particles[:1]
+        )
+        count = f" x {len(case.particles)}" if len(case.particles) > 1 else ""
+        print(f"{name:28s} {case.study:7s} {case.operation:9s} {dims}{count}")
+    return 0
+
+
+def cmd_mesh(args) -> int:
+    from .case_meshes import case_particle_mesh, rail_mesh, single_particle_mesh
+    from .mesh import ParticleSpec
+
+    config = _load_config(args.config)
+    if args.what == "particle":
+        if args.diameter is not None:
+            if args.diameter <= 0:
+                raise UserError(f"--diameter = {args.diameter}: must be > 0 mm")
+            spec = ParticleSpec(args.diameter, args.diameter)
+        else:
+            a, b = args.axes
+            if a <= 0 or b <= 0:
+                raise UserError(f"--axes = {a} {b}: both must be > 0 mm")
+            if a < b:
+                raise UserError(f"--axes = {a} {b}: aspect ratio {a / b:.3g} must be >= 1 (major first)")
+            spec = ParticleSpec(a, b)
+        if args.size is not None:
+            if args.size <= 0:
+                raise UserError(f"--size = {args.size}: must be > 0 mm")
+            config = dict(config, mesh=dict(config["mesh"], element_size=args.size))
+        mesh = single_particle_mesh(config, spec)
+    elif args.what == "case":
+        from .config import get_case
+
+        mesh = case_particle_mesh(config, get_case(config, args.name))
+    else:
+        mesh = rail_mesh(config)
+    return _emit_mesh(mesh, args, config)
+
+
+def cmd_verify(args) -> int:
+    from . import verify
+
+    try:
+        return verify.main(args.names, args.set or [], args.json)
+    except KeyError as exc:
+        raise UserError(exc.args[0]) from None
+
+
+def cmd_bench(args) -> int:
+    from . import bench
+
+    return bench.main(args.which, as_json=args.json, steps=args.steps, threads=args.threads)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sandrepro", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"sandrepro {__version__}")
+    p.add_argument("--config", help="config YAML (default: config/config.yaml)")
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("cases", help="list the configured cases")
+    s.set_defaults(func=cmd_cases)
+
+    s = sub.add_parser("mesh", help="mesh a particle, a case or the rail")
+    msub = s.add_subparsers(dest="what", required=True)
+    for name, helptext in (("particle", "one particle"), ("case", "a configured case"), ("rail", "the rail")):
+        m = msub.add_parser(name, help=helptext)
+        if name == "particle":
+            g = m.add_mutually_exclusive_group(required=True)
+            g.add_argument("--diameter", type=float, help="circle diameter, mm")
+            g.add_argument("--axes", type=float, nargs=2, metavar=("A", "B"), help="full axes, mm")
+            m.add_argument("--size", type=float, help="element size, mm (default: config)")
+        if name == "case":
+            m.add_argument("name", help="case name, e.g. size_0.71mm_traction")
+        m.add_argument("--json", action="store_true", help="print counts as JSON")
+        m.add_argument("-o", "--output", help="write the mesh (.vtu, .xdmf, or .inp for particles)")
+        m.set_defaults(func=cmd_mesh)
+
+    s = sub.add_parser("verify", help="run verification cases")
+    s.add_argument("names", nargs="*", help="cases to run (default: all)")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_verify)
+
+    s = sub.add_parser("bench", help="performance benchmarks")
+    s.add_argument("which", choices=["solver"], help="which benchmark")
+    s.add_argument("--json", action="store_true")
+    s.add_argument("--steps", type=int, default=None, help="time steps to run")
+    s.add_argument("--threads", type=int, nargs="+", default=None, help="thread counts (default 1 2)")
+    s.set_defaults(func=cmd_bench)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .config import ConfigError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (UserError, ConfigError, ValueError, OSError) as exc:
+        if args.debug:
+            raise
+        print(f"sandrepro: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,47 @@
+# Meshes: every distinct particle of the configured cases, every case layout, the rail.
+
+
+rule mesh_particle:
+    output:
+        mesh="results/meshes/particles/{particle}.vtu",
+        summary="results/meshes/particles/{particle}.json",
+    params:
+        mesh=lambda wc: config["mesh"],
+        particles=lambda wc: config["particles"],
+        spec=lambda wc: vars(configured_particles(config)[wc.particle]),
+    log:
+        "logs/mesh/particle_{particle}.log",
+    message:
+        "Meshing particle {wildcards.particle}"
+    script:
+        "../scripts/mesh_particle.py"
+
+
+rule mesh_case:
+    output:
+        mesh="results/meshes/cases/{case}.vtu",
+        inp="results/meshes/cases/{case}.inp",
+        summary="results/meshes/cases/{case}.json",
+    params:
+        config=lambda wc: {k: config[k] for k in ("mesh", "particles", "cases", "materials", "cohesive")},
+    log:
+        "logs/mesh/case_{case}.log",
+    message:
+        "Meshing the particles of case {wildcards.case}"
+    script:
+        "../scripts/mesh_case.py"
+
+
+rule mesh_rail:
+    output:
+        mesh="results/meshes/rail.vtu",
+        summary="results/meshes/rail.json",
+    params:
+        rail=lambda wc: config["rail"],
+        mesh=lambda wc: config["mesh"],
+    log:
+        "logs/mesh/rail.log",
+    message:
+        "Meshing the rail"
+    script:
+        "../scripts/mesh_rail.py"

@@ -1,0 +1,26 @@
+"""Rule mesh_case: the particles of one case, placed on the rail (VTU and Abaqus .inp)."""
+
+from sandrepro.case_meshes import case_particle_mesh
+from sandrepro.mesh_io import write_mesh
+from sandrepro.workflow_io import atomic_path, rule_log, write_json
+
+snakemake = snakemake  # noqa: F821  (injected by Snakemake)
+
+with rule_log(snakemake.log[0]):
+    config = snakemake.params.config
+    mesh = case_particle_mesh(config, snakemake.wildcards.case)
+    with atomic_path(snakemake.output.mesh) as tmp:
+        write_mesh(mesh, tmp)
+    with atomic_path(snakemake.output.inp) as tmp:
+        write_mesh(
+            mesh, tmp, material=config["materials"]["particle"], cohesive=config["cohesive"]
+        )
+    summary = {
+        "case": snakemake.wildcards.case,
+        "n_particles": mesh.n_particles,
+        "n_triangles": mesh.n_triangles,
+        "n_cohesive": mesh.n_cohesive,
+        "n_nodes": mesh.n_nodes,
+    }
+    write_json(summary, snakemake.output.summary)
+    print(summary)

@@ -1,0 +1,26 @@
+"""Rule mesh_particle: one particle of Table 3 at the configured element size."""
+
+from sandrepro.case_meshes import paper_count, single_particle_mesh
+from sandrepro.mesh import ParticleSpec
+from sandrepro.mesh_io import write_mesh
+from sandrepro.workflow_io import atomic_path, rule_log, write_json
+
+snakemake = snakemake  # noqa: F821  (injected by Snakemake)
+
+with rule_log(snakemake.log[0]):
+    spec = ParticleSpec(**snakemake.params.spec)
+    config = {"mesh": snakemake.params.mesh, "particles": snakemake.params.particles}
+    mesh = single_particle_mesh(config, spec)
+    with atomic_path(snakemake.output.mesh) as tmp:
+        write_mesh(mesh, tmp)
+    summary = {
+        "particle": snakemake.wildcards.particle,
+        "major_mm": spec.major,
+        "minor_mm": spec.minor,
+        "n_triangles": mesh.n_triangles,
+        "n_cohesive": mesh.n_cohesive,
+        "n_nodes": mesh.n_nodes,
+        "paper_n_triangles": paper_count(spec),
+    }
+    write_json(summary, snakemake.output.summary)
+    print(summary)

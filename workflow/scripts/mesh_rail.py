@@ -1,0 +1,23 @@
+"""Rule mesh_rail: the graded rail mesh."""
+
+from sandrepro.case_meshes import rail_mesh
+from sandrepro.mesh_io import write_mesh
+from sandrepro.workflow_io import atomic_path, rule_log, write_json
+
+snakemake = snakemake  # noqa: F821  (injected by Snakemake)
+
+with rule_log(snakemake.log[0]):
+    config = {"rail": snakemake.params.rail, "mesh": snakemake.params.mesh}
+    rail = rail_mesh(config)
+    with atomic_path(snakemake.output.mesh) as tmp:
+        write_mesh(rail, tmp)
+    lengths = rail.edge_lengths()
+    summary = {
+        "n_triangles": rail.n_triangles,
+        "n_nodes": rail.n_nodes,
+        "smallest_edge_mm": float(lengths.min()),
+        "largest_edge_mm": float(lengths.max()),
+        "n_top_nodes": int(rail.top_nodes.size),
+    }
+    write_json(summary, snakemake.output.summary)
+    print(summary)
