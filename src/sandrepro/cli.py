@@ -163,7 +163,7 @@ def build_parser() -> argparse.ArgumentParser:
         if name == "case":
             m.add_argument("name", help="case name, e.g. size_0.71mm_traction")
         m.add_argument("--json", action="store_true", help="print counts as JSON")
-        m.add_argument("-o", "--output", help="write the mesh (.vtu, .xdmf, or .inp for particles)")
+        m.add_argument("-o", "--output", help="write the mesh (.vtu, or .inp for particles)")
         m.set_defaults(func=cmd_mesh)
 
     s = sub.add_parser("verify", help="run verification cases")

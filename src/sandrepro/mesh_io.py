@@ -1,4 +1,4 @@
-"""Mesh files through meshio: VTU/XDMF for ParaView, Abaqus ``.inp`` (CPE3 + COH2D4).
+"""Mesh files through meshio: VTU for ParaView, Abaqus ``.inp`` (CPE3 + COH2D4).
 
 Cohesive elements are written as 4-node cells (meshio ``quad``) in COH2D4 node
 order; in ParaView they are zero-area quads on the inter-element edges. The
@@ -19,7 +19,7 @@ import numpy as np
 from .cohesive_insertion import CohesiveMesh
 from .mesh import RailMesh
 
-PARAVIEW_SUFFIXES = (".vtu", ".xdmf")
+PARAVIEW_SUFFIXES = (".vtu",)
 ABAQUS_SUFFIX = ".inp"
 
 
@@ -115,7 +115,7 @@ def read_abaqus(path: str | Path) -> meshio.Mesh:
 
 
 def write_mesh(mesh: CohesiveMesh | RailMesh, path: str | Path, **abaqus_options) -> None:
-    """Write by suffix: ``.vtu``/``.xdmf`` (ParaView) or ``.inp`` (Abaqus, particles only)."""
+    """Write by suffix: ``.vtu`` (ParaView) or ``.inp`` (Abaqus, particles only)."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ABAQUS_SUFFIX:
@@ -124,7 +124,7 @@ def write_mesh(mesh: CohesiveMesh | RailMesh, path: str | Path, **abaqus_options
         write_abaqus(mesh, path, **abaqus_options)
         return
     if suffix not in PARAVIEW_SUFFIXES:
-        raise ValueError(f"unsupported mesh suffix {suffix!r}; use .vtu, .xdmf or .inp")
+        raise ValueError(f"unsupported mesh suffix {suffix!r}; use .vtu or .inp")
     m = rail_to_meshio(mesh) if isinstance(mesh, RailMesh) else to_meshio(mesh)
     meshio.write(str(path), m)
 
@@ -139,7 +139,7 @@ def read_particle_mesh(path: str | Path) -> CohesiveMesh:
     path = Path(path)
     try:
         m = read_abaqus(path) if path.suffix.lower() == ABAQUS_SUFFIX else meshio.read(str(path))
-    except Exception as exc:  # meshio raises many kinds
+    except (Exception, SystemExit) as exc:  # meshio raises many kinds, or exits
         raise ValueError(f"{path}: not a readable mesh file ({exc.__class__.__name__}: {exc})") from None
     blocks = {c.type: c.data for c in m.cells}
     if "triangle" not in blocks:
