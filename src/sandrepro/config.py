@@ -57,7 +57,7 @@ def _allowed(error) -> str:
     if v in words:
         return words[v]
     if v == "required":
-        return error.message
+        return f"missing required key ({error.message})"
     if v == "additionalProperties":
         allowed = sorted(error.schema.get("properties", {}))
         return f"{error.message}; allowed keys: {', '.join(allowed)}"
@@ -73,8 +73,10 @@ def format_error(error) -> str:
     key = _key_path(error.absolute_path)
     value = error.instance
     if isinstance(value, dict):
-        value = "{" + ", ".join(sorted(map(str, value))) + "}"
-    return f"config error: {key} = {value!r}: {_allowed(error)}"
+        text = "{" + ", ".join(sorted(map(str, value))) + "}"
+    else:
+        text = repr(value)
+    return f"config error: {key} = {text}: {_allowed(error)}"
 
 
 def _check_semantics(config: dict) -> None:
