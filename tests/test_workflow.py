@@ -56,3 +56,16 @@ def test_workflow_stops_with_one_line_on_bad_config(root, tmp_path, bad, expect)
     out = _snakemake("-n", cwd=tmp_path)
     assert out.returncode != 0
     assert expect in out.stdout + out.stderr
+
+
+def test_slurm_profile_dry_run_plans_every_job(root, tmp_path):
+    pytest.importorskip("snakemake_executor_plugin_slurm")
+    _copy_workflow(root, tmp_path)
+    shutil.copytree(root / "profiles", tmp_path / "profiles")
+    out = subprocess.run(
+        [sys.executable, "-m", "snakemake", "--profile", "profiles/slurm", "-n"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "This was a dry-run" in out.stdout
+    assert "mesh_case" in out.stdout
