@@ -101,7 +101,9 @@ PAPER_PARAMETERS = {
 PARAMS_ORDER = ("k_n", "k_s", "N_max", "S_max", "G_n", "G_s", "eta", "thickness")
 
 
-def params_array(thickness: float = 1.0, damage_delete: float | None = None, **overrides) -> np.ndarray:
+def params_array(
+    thickness: float = 1.0, damage_delete: float | None = None, **overrides
+) -> np.ndarray:
     """Kernel parameter array ``[k_n, k_s, N_max, S_max, G_n, G_s, eta, thickness]``.
 
     Parameters
@@ -123,6 +125,40 @@ def params_array(thickness: float = 1.0, damage_delete: float | None = None, **o
     if damage_delete is not None:
         values.append(float(damage_delete))
     return np.array(values, dtype=np.float64)
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def _mix_state(dp, ds, k_n, k_s, n_max, s_max, g_n, g_s, eta):
+    """Mode-mix quantities for ``dp = <d_n> >= 0``, ``ds = |d_s|`` (mm), not both zero.
+
+    Written with two square roots and three divisions (it runs for every softening
+    point in every step); same returns as :func:`mixed_mode_openings`, using
+    ``P = k_n dp^2 + k_s ds^2`` (N/mm), ``f = (k_n dp/N)^2 + (k_s ds/S)^2`` (-)::
+
+        K_eff = P / d_m^2,  d_m0 = d_m / sqrt(f),  B = k_s ds^2 / P,
+        d_mf = 2 G_c / (K_eff d_m0) = 2 G_c d_m sqrt(f) / P
+    """
+    dm2 = dp * dp + ds * ds
+    p_s = k_s * ds * ds
+    p_tot = k_n * dp * dp + p_s
+    a = (k_n / n_max) * dp
+    b_ = (k_s / s_max) * ds
+    root_f = math.sqrt(a * a + b_ * b_)
+    dm = math.sqrt(dm2)
+    inv_p = 1.0 / p_tot
+    b = p_s * inv_p
+    if b <= 0.0:
+        g_c = g_n
+    elif b >= 1.0:
+        g_c = g_s
+    elif eta == 2.0:
+        g_c = g_n + (g_s - g_n) * b * b
+    else:
+        g_c = g_n + (g_s - g_n) * b**eta
+    k_eff = p_tot / dm2
+    d_m0 = dm / root_f
+    d_mf = 2.0 * g_c * dm * root_f * inv_p
+    return k_eff, d_m0, d_mf, g_c, b
 
 
 @numba.njit(cache=True)
@@ -161,30 +197,11 @@ def mixed_mode_openings(d_n, d_s, k_n, k_s, n_max, s_max, g_n, g_s, eta):
     -----
     For ``d_m = 0`` the mode-I values are returned (``d_m0 = N / k_n``).
     """
-    dn = d_n if d_n > 0.0 else 0.0
+    dp = max(d_n, 0.0)
     ds = abs(d_s)
-    dm = math.sqrt(dn * dn + ds * ds)
-    if dm > 0.0:
-        c = dn / dm
-        s = ds / dm
-    else:
-        c = 1.0
-        s = 0.0
-    k_eff = k_n * c * c + k_s * s * s
-    a = k_n * c / n_max
-    b_ = k_s * s / s_max
-    d_m0 = 1.0 / math.sqrt(a * a + b_ * b_)
-    b = k_s * s * s / k_eff
-    if b <= 0.0:
-        g_c = g_n
-    elif b >= 1.0:
-        g_c = g_s
-    elif eta == 2.0:
-        g_c = g_n + (g_s - g_n) * b * b
-    else:
-        g_c = g_n + (g_s - g_n) * b**eta
-    d_mf = 2.0 * g_c / (k_eff * d_m0)
-    return k_eff, d_m0, d_mf, g_c, b
+    if dp == 0.0 and ds == 0.0:
+        dp = 1.0
+    return _mix_state(dp, ds, k_n, k_s, n_max, s_max, g_n, g_s, eta)
 
 
 @numba.njit(cache=True)
@@ -206,6 +223,24 @@ def damage_from_history(d_max, d_m0, d_mf):
 
 
 @numba.njit(cache=True)
+def dissipated_energy_density(damage, d_m0, d_mf, g_c):
+    """Energy dissipated per unit area (N/mm) at damage (-) on a radial path.
+
+    ``phi = G_c D d_m0 / (d_mf - D (d_mf - d_m0))`` with ``d_m0, d_mf`` (mm) and
+    ``g_c`` (N/mm) from :func:`mixed_mode_openings`; equals
+    ``K_eff d_m0 d_max D / 2`` and is ``G_c`` at ``D = 1``, 0 at ``D = 0``.
+    """
+    if damage <= 0.0:
+        return 0.0
+    if damage >= 1.0:
+        return g_c
+    den = d_mf - damage * (d_mf - d_m0)
+    if den <= 0.0:
+        return g_c
+    return g_c * damage * d_m0 / den
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
 def traction(d_n, d_s, d_max_old, damage_old, k_n, k_s, n_max, s_max, g_n, g_s, eta):
     """Tractions and updated state at one integration point.
 
@@ -229,34 +264,40 @@ def traction(d_n, d_s, d_max_old, damage_old, k_n, k_s, n_max, s_max, g_n, g_s, 
         Updated history maximum of ``d_m`` (mm).
     damage : float
         Updated damage (-).
+    d_phi : float
+        Energy dissipated per unit area in this update (N/mm),
+        ``phi(damage) - phi(damage_old)`` of :func:`dissipated_energy_density` at the
+        current mode mix; 0 when the damage did not grow.
     """
-    dn = d_n if d_n > 0.0 else 0.0
-    dm2 = dn * dn + d_s * d_s
+    # Branch-free Macaulay brackets: the sign of d_n is unpredictable across elements.
+    dp = max(d_n, 0.0)
+    dc = min(d_n, 0.0)
+    dm2 = dp * dp + d_s * d_s
     d_max = d_max_old
+    if dm2 > d_max * d_max:
+        d_max = math.sqrt(dm2)
     damage = damage_old
-    if dm2 > 0.0:
-        dm = math.sqrt(dm2)
-        if dm > d_max:
-            d_max = dm
-        # Onset test without the square root of the criterion: with
-        # f = (k_n <d_n>/N)^2 + (k_s d_s/S)^2, d_m0 = d_m / sqrt(f).
-        a = k_n * dn / n_max
-        b = k_s * d_s / s_max
+    d_phi = 0.0
+    if damage < 1.0:
+        # Onset test without square roots: with f = (k_n <d_n>/N)^2 + (k_s d_s/S)^2,
+        # d_m0 = d_m / sqrt(f), so d_max > d_m0 <=> d_max^2 f > d_m^2 (false at d_m = 0).
+        a = (k_n / n_max) * dp
+        b = (k_s / s_max) * d_s
         f = a * a + b * b
-        if d_max * d_max * f > dm2 and damage < 1.0:
-            k_eff, d_m0, d_mf, g_c, ratio = mixed_mode_openings(
-                d_n, d_s, k_n, k_s, n_max, s_max, g_n, g_s, eta
+        if d_max * d_max * f > dm2:
+            k_eff, d_m0, d_mf, g_c, ratio = _mix_state(
+                dp, abs(d_s), k_n, k_s, n_max, s_max, g_n, g_s, eta
             )
             dd = damage_from_history(d_max, d_m0, d_mf)
             if dd > damage:
+                d_phi = dissipated_energy_density(dd, d_m0, d_mf, g_c) - dissipated_energy_density(
+                    damage, d_m0, d_mf, g_c
+                )
                 damage = dd
     one_minus = 1.0 - damage
-    if d_n >= 0.0:
-        t_n = one_minus * k_n * d_n
-    else:
-        t_n = k_n * d_n
+    t_n = one_minus * k_n * dp + k_n * dc
     t_s = one_minus * k_s * d_s
-    return t_n, t_s, d_max, damage
+    return t_n, t_s, d_max, damage, d_phi
 
 
 @numba.njit(cache=True)
@@ -266,24 +307,6 @@ def elastic_energy_density(d_n, d_s, damage, k_n, k_s):
     ``psi = (1 - D)(k_n <d_n>^2 + k_s d_s^2)/2 + k_n <-d_n>^2/2``: the energy given
     back when the point unloads along its secant to zero opening.
     """
-    if d_n >= 0.0:
-        return 0.5 * (1.0 - damage) * (k_n * d_n * d_n + k_s * d_s * d_s)
-    return 0.5 * (1.0 - damage) * k_s * d_s * d_s + 0.5 * k_n * d_n * d_n
-
-
-@numba.njit(cache=True)
-def dissipated_energy_density(damage, d_m0, d_mf, g_c):
-    """Energy dissipated per unit area (N/mm) at damage (-) on a radial path.
-
-    ``phi = G_c D d_m0 / (d_mf - D (d_mf - d_m0))`` with ``d_m0, d_mf`` (mm) and
-    ``g_c`` (N/mm) from :func:`mixed_mode_openings`; equals
-    ``K_eff d_m0 d_max D / 2`` and is ``G_c`` at ``D = 1``, 0 at ``D = 0``.
-    """
-    if damage <= 0.0:
-        return 0.0
-    if damage >= 1.0:
-        return g_c
-    den = d_mf - damage * (d_mf - d_m0)
-    if den <= 0.0:
-        return g_c
-    return g_c * damage * d_m0 / den
+    dp = max(d_n, 0.0)
+    dc = min(d_n, 0.0)
+    return 0.5 * (1.0 - damage) * (k_n * dp * dp + k_s * d_s * d_s) + 0.5 * k_n * dc * dc

@@ -1,0 +1,249 @@
+r"""Zero-thickness 4-node cohesive element (COH2D4 equivalent): numba kernels.
+
+Node order and frame (see :mod:`sandrepro.cohesive_insertion`): element nodes
+``[1, 2, 3, 4] = [b_A, a_A, a_B, b_B]``; nodes 1-2 are the bottom face (triangle A),
+3-4 the top face (triangle B), node 3 sits on node 2 and node 4 on node 1.
+
+Kinematics (current configuration, mm)::
+
+    m_1 = (x_1 + x_4) / 2,  m_2 = (x_2 + x_3) / 2          mid-line end points
+    L = |m_2 - m_1|,  t = (m_2 - m_1) / L,  n = (-t_y, t_x)  n: bottom -> top
+    Delta_1 = x_4 - x_1,  Delta_2 = x_3 - x_2               top minus bottom
+    d_n,p = Delta_p . n,  d_s,p = Delta_p . t               p = 1, 2
+
+Integration is nodal (Newton-Cotes / Lobatto): point 1 at pair (1, 4), point 2 at
+pair (2, 3), each with weight ``w = L h / 2`` (mm^2, ``h`` the thickness in mm).
+Nodal integration decouples the two node pairs and avoids the traction oscillations
+of Gauss integration in stiff cohesive layers.
+
+Forces (N) are the exact negative gradient of the element's recoverable energy
+``E = w (psi_1 + psi_2)`` (mJ) with the damage frozen at its updated value, the
+frame rotation and the current length included::
+
+    T_p   = t_n,p n + t_s,p t                       traction vector (MPa)
+    M     = w sum_p (t_s,p d_n,p - t_n,p d_s,p)     dE/dtheta (N mm)
+    f_1 = +w T_1 + (M n + E t) / (2 L)              f_4 = -w T_1 + (M n + E t) / (2 L)
+    f_2 = +w T_2 - (M n + E t) / (2 L)              f_3 = -w T_2 - (M n + E t) / (2 L)
+
+so an opening pulls the faces together, the forces sum to zero, their moment is
+zero, and a rigid motion of the element changes nothing. The terms in ``M`` and ``E``
+are of relative size ``d / L``; without them the force couple of a mixed-mode
+opening with ``k_n != k_s`` would not balance.
+
+Tractions, damage and energies per point come from :mod:`sandrepro.cohesive_law`
+(``traction`` is inlined into the kernel).
+
+Performance: one thread, 26 885 elements, 2-core Xeon VM: about 0.62 ms per call with
+all elements elastic, about 1.5 ms with every point softening (worst case). Numba's
+cache is keyed on this file only: after editing ``cohesive_law.py`` delete
+``__pycache__/cohesive_*.nbi/.nbc`` (the law is compiled into these kernels).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .cohesive_law import traction
+
+#: Default damage (-) at which an element is deleted (all its integration points).
+DAMAGE_DELETE = 1.0 - 1e-9
+
+#: Mid-line length (mm) below which an element is treated as degenerate and skipped.
+MIN_LENGTH = 1e-12
+
+
+@numba.njit(cache=True, fastmath={"contract"})
+def cohesive_forces(x, cohesive, deleted, history, damage, params, force, dissipated):
+    """Add cohesive nodal forces, update damage and history, delete failed elements.
+
+    Parameters
+    ----------
+    x : (n_nodes, 2) float64
+        Current nodal positions (mm).
+    cohesive : (n_coh, 4) int64
+        COH2D4 connectivity ``[b_A, a_A, a_B, b_B]`` (module docstring).
+    deleted : (n_coh,) bool or uint8, in/out
+        Deleted flags. A deleted element is skipped (no force, no energy). An element
+        whose damage reaches the deletion threshold at both points is flagged here.
+    history : (n_coh, 2) float64, in/out
+        History maximum of the effective opening ``d_m`` at the two points (mm);
+        start at zero.
+    damage : (n_coh, 2) float64, in/out
+        Damage at the two points (-). Written every call; the value passed in is a
+        lower bound (damage never decreases), so keep the array between calls and
+        start it at zero.
+    params : (8,) or (9,) float64
+        ``[k_n, k_s, N_max, S_max, G_n, G_s, eta, thickness]`` in N/mm^3, N/mm^3,
+        MPa, MPa, N/mm, N/mm, -, mm; an optional ninth entry is the deletion damage
+        threshold (default ``1 - 1e-9``).
+    force : (n_nodes, 2) float64, in/out
+        Internal nodal forces (N) are ADDED to it (the caller zeroes it).
+    dissipated : (n_coh,) float64, in/out
+        Fracture energy dissipated by each element (mJ = N mm); start at zero.
+
+    Returns
+    -------
+    elastic_energy : float
+        Recoverable energy of all intact elements after the update (mJ).
+    newly_deleted : int
+        Number of elements deleted in this call.
+
+    Notes
+    -----
+    Dissipation is accumulated in closed form: when the damage of a point rises from
+    ``D_old`` to ``D`` the element gains ``w (phi(D) - phi(D_old))`` with
+    ``phi`` the radial-path dissipation density of
+    :func:`sandrepro.cohesive_law.dissipated_energy_density` at the current mode mix.
+    On a radial path the sum telescopes to ``w phi(D)``, exactly ``w G_c`` at
+    separation, with no time-step error. When an element is deleted the
+    recoverable energy it still held (zero at ``D = 1``) is added too, so that work
+    = elastic + dissipated stays continuous across deletion. An element whose
+    current mid-line is shorter than ``MIN_LENGTH`` (1e-12 mm) is degenerate and
+    skipped in that call (state untouched).
+    """
+    k_n = params[0]
+    k_s = params[1]
+    n_max = params[2]
+    s_max = params[3]
+    g_n = params[4]
+    g_s = params[5]
+    eta = params[6]
+    thick = params[7]
+    d_delete = params[8] if params.shape[0] > 8 else DAMAGE_DELETE
+    energy = 0.0
+    newly = 0
+    for e in range(cohesive.shape[0]):
+        if deleted[e]:
+            continue
+        # Unsigned indices skip numba's negative-index wrap-around (about 10 % faster).
+        i1 = numba.uint64(cohesive[e, 0])
+        i2 = numba.uint64(cohesive[e, 1])
+        i3 = numba.uint64(cohesive[e, 2])
+        i4 = numba.uint64(cohesive[e, 3])
+        x1 = x[i1, 0]
+        y1 = x[i1, 1]
+        x2 = x[i2, 0]
+        y2 = x[i2, 1]
+        x3 = x[i3, 0]
+        y3 = x[i3, 1]
+        x4 = x[i4, 0]
+        y4 = x[i4, 1]
+        tx = 0.5 * (x2 + x3 - x1 - x4)
+        ty = 0.5 * (y2 + y3 - y1 - y4)
+        length = math.sqrt(tx * tx + ty * ty)
+        if length <= MIN_LENGTH:
+            continue
+        inv_length = 1.0 / length
+        tx *= inv_length
+        ty *= inv_length
+        nx = -ty
+        ny = tx
+        # Openings at the two node pairs, top minus bottom.
+        ax = x4 - x1
+        ay = y4 - y1
+        bx = x3 - x2
+        by = y3 - y2
+        dn1 = ax * nx + ay * ny
+        ds1 = ax * tx + ay * ty
+        dn2 = bx * nx + by * ny
+        ds2 = bx * tx + by * ty
+        tn1, ts1, h1, dm1, dphi1 = traction(
+            dn1, ds1, history[e, 0], damage[e, 0], k_n, k_s, n_max, s_max, g_n, g_s, eta
+        )
+        tn2, ts2, h2, dm2, dphi2 = traction(
+            dn2, ds2, history[e, 1], damage[e, 1], k_n, k_s, n_max, s_max, g_n, g_s, eta
+        )
+        history[e, 0] = h1
+        history[e, 1] = h2
+        damage[e, 0] = dm1
+        damage[e, 1] = dm2
+        w = 0.5 * length * thick
+        if dphi1 != 0.0 or dphi2 != 0.0:
+            dissipated[e] += w * (dphi1 + dphi2)
+        # Recoverable energy w (psi_1 + psi_2); for this secant law psi = t . d / 2,
+        # identical to cohesive_law.elastic_energy_density.
+        ee = 0.5 * w * (tn1 * dn1 + ts1 * ds1 + tn2 * dn2 + ts2 * ds2)
+        if dm1 >= d_delete and dm2 >= d_delete:
+            deleted[e] = 1
+            newly += 1
+            dissipated[e] += ee
+            continue
+        energy += ee
+        # Traction vectors (MPa) times weight (mm^2): direct pair forces (N).
+        f1x = w * (tn1 * nx + ts1 * tx)
+        f1y = w * (tn1 * ny + ts1 * ty)
+        f2x = w * (tn2 * nx + ts2 * tx)
+        f2y = w * (tn2 * ny + ts2 * ty)
+        # Frame rotation (dE/dtheta) and current-length terms.
+        mom = w * (ts1 * dn1 - tn1 * ds1 + ts2 * dn2 - tn2 * ds2)
+        inv = 0.5 * inv_length
+        gx = (mom * nx + ee * tx) * inv
+        gy = (mom * ny + ee * ty) * inv
+        force[i1, 0] += f1x + gx
+        force[i1, 1] += f1y + gy
+        force[i4, 0] += -f1x + gx
+        force[i4, 1] += -f1y + gy
+        force[i2, 0] += f2x - gx
+        force[i2, 1] += f2y - gy
+        force[i3, 0] += -f2x - gx
+        force[i3, 1] += -f2y - gy
+    return energy, newly
+
+
+@numba.njit(cache=True)
+def cohesive_stiffness_dt(x, cohesive, nodal_mass, params):
+    """Largest stable explicit increment (s) that the cohesive springs alone allow.
+
+    Each node pair (1, 4) and (2, 3) of every element is treated as two free masses
+    ``m_a, m_b`` (tonne) joined by a spring ``k = max(k_n, k_s) L h / 2`` (N/mm)
+    with ``L`` the current mid-line length (mm) and ``h`` the thickness (mm):
+    ``omega = sqrt(k (1/m_a + 1/m_b))`` (rad/s) and ``dt = 2 / omega``. The minimum
+    over all pairs is returned (``inf`` without elements). For the paper's values
+    ``max(k_n, k_s) = k_n``.
+
+    Parameters
+    ----------
+    x : (n_nodes, 2) float64
+        Current nodal positions (mm).
+    cohesive : (n_coh, 4) int64
+        COH2D4 connectivity.
+    nodal_mass : (n_nodes,) float64
+        Lumped nodal masses (tonne).
+    params : float64 array
+        Kernel parameters (see :func:`cohesive_forces`).
+
+    Notes
+    -----
+    This is the two-body bound of the brief, not a global one: a node that also
+    belongs to the neighbouring cohesive element and to its triangle sees a stiffer
+    system, so the driver should combine it with the bulk increment and apply its
+    usual safety factor. Deleted elements are not excluded (conservative).
+    """
+    k = max(params[0], params[1])
+    thick = params[7]
+    w2_max = 0.0
+    for e in range(cohesive.shape[0]):
+        i1 = cohesive[e, 0]
+        i2 = cohesive[e, 1]
+        i3 = cohesive[e, 2]
+        i4 = cohesive[e, 3]
+        tx = 0.5 * (x[i2, 0] + x[i3, 0] - x[i1, 0] - x[i4, 0])
+        ty = 0.5 * (x[i2, 1] + x[i3, 1] - x[i1, 1] - x[i4, 1])
+        spring = k * 0.5 * math.sqrt(tx * tx + ty * ty) * thick
+        # omega^2 = k (1/m_a + 1/m_b) = k (m_a + m_b) / (m_a m_b)
+        ma = nodal_mass[i1]
+        mb = nodal_mass[i4]
+        w2 = spring * (ma + mb) / (ma * mb)
+        if w2 > w2_max:
+            w2_max = w2
+        ma = nodal_mass[i2]
+        mb = nodal_mass[i3]
+        w2 = spring * (ma + mb) / (ma * mb)
+        if w2 > w2_max:
+            w2_max = w2
+    if w2_max <= 0.0:
+        return np.inf
+    return 2.0 / math.sqrt(w2_max)
