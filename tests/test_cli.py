@@ -19,7 +19,9 @@ def test_cases_lists_every_configured_case(root):
 
 
 def test_mesh_particle_json_counts(root, tmp_path):
-    out = sandrepro("mesh", "particle", "--diameter", "1.0", "--json", "-o", str(tmp_path / "p.inp"), cwd=root)
+    out = sandrepro(
+        "mesh", "particle", "--diameter", "1.0", "--json", "-o", str(tmp_path / "p.inp"), cwd=root
+    )
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert abs(data["n_triangles"] / 179 - 1) < 0.05
@@ -53,9 +55,7 @@ def test_bad_config_is_one_line_and_nonzero(root, tmp_path):
     bad.write_text(text)
     out = sandrepro("--config", str(bad), "cases", cwd=root)
     assert out.returncode == 2
-    assert out.stderr.strip() == (
-        "sandrepro: config error: friction.particle = 1.5: must be <= 1"
-    )
+    assert out.stderr.strip() == ("sandrepro: config error: friction.particle = 1.5: must be <= 1")
 
 
 def test_unwritable_output_is_one_line(root):

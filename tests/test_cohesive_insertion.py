@@ -53,8 +53,9 @@ def test_cohesive_normal_points_from_bottom_into_top_triangle(disc):
     to_bottom = np.einsum("ij,ij->i", cen[m.cohesive_triangles[:, 0]] - mid, n)
     assert to_top.min() > 0 and to_bottom.max() < 0
     # Bottom nodes belong to the bottom triangle, top nodes to the top triangle.
-    np.testing.assert_array_equal(m.cohesive[:, :2] // 3, np.repeat(m.cohesive_triangles[:, :1], 2, 1))
-    np.testing.assert_array_equal(m.cohesive[:, 2:] // 3, np.repeat(m.cohesive_triangles[:, 1:], 2, 1))
+    owner = m.cohesive // 3
+    np.testing.assert_array_equal(owner[:, :2], np.repeat(m.cohesive_triangles[:, :1], 2, 1))
+    np.testing.assert_array_equal(owner[:, 2:], np.repeat(m.cohesive_triangles[:, 1:], 2, 1))
 
 
 def test_triangles_are_counterclockwise(disc):

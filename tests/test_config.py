@@ -11,9 +11,14 @@ def test_paper_config_holds_every_case_of_the_studies(paper_config):
     names = set(cfg.cases(paper_config))
     assert len(names) == 21
     for name in [
-        "size_0.71mm_traction", "size_2.00mm_traction", "size_2.80mm_braking",
-        "shape_1to1_traction", "shape_4to1_braking", "number_case1_traction",
-        "number_case2_braking", "number_case3_braking",
+        "size_0.71mm_traction",
+        "size_2.00mm_traction",
+        "size_2.80mm_braking",
+        "shape_1to1_traction",
+        "shape_4to1_braking",
+        "number_case1_traction",
+        "number_case2_braking",
+        "number_case3_braking",
     ]:
         assert name in names
     assert "size_2.80mm_traction" not in names  # Fig. 5 has no 2.8 mm traction run
@@ -22,7 +27,14 @@ def test_paper_config_holds_every_case_of_the_studies(paper_config):
 def test_paper_values_are_table2(paper_config):
     c = paper_config["cohesive"]
     assert (c["k_n"], c["k_s"], c["N_max"], c["S_max"], c["G_n"], c["G_s"], c["eta"]) == (
-        63000.0, 31500.0, 25.0, 12.0, 0.1, 0.2, 2.0)
+        63000.0,
+        31500.0,
+        25.0,
+        12.0,
+        0.1,
+        0.2,
+        2.0,
+    )
     assert paper_config["materials"]["rail"] == {"E": 210000.0, "nu": 0.30, "density": 7.8e-9}
     assert paper_config["materials"]["particle"] == {"E": 63000.0, "nu": 0.22, "density": 2.5e-9}
     w = paper_config["wheel"]
@@ -94,7 +106,8 @@ def test_quick_config_is_valid(root):
 
 
 def test_unknown_case_lists_known_ones(paper_config):
-    with pytest.raises(cfg.ConfigError, match="unknown case 'size_9mm_traction'.*size_0.71mm_traction"):
+    expected = "unknown case 'size_9mm_traction'.*size_0.71mm_traction"
+    with pytest.raises(cfg.ConfigError, match=expected):
         cfg.get_case(paper_config, "size_9mm_traction")
 
 

@@ -14,8 +14,12 @@ def case2(paper_config):
 
 def test_abaqus_inp_reads_back_with_same_element_counts(case2, tmp_path, paper_config):
     path = tmp_path / "case2.inp"
-    write_mesh(case2, path, material=paper_config["materials"]["particle"],
-               cohesive=paper_config["cohesive"])
+    write_mesh(
+        case2,
+        path,
+        material=paper_config["materials"]["particle"],
+        cohesive=paper_config["cohesive"],
+    )
     text = path.read_text()
     assert "TYPE=CPE3" in text and "TYPE=COH2D4" in text and "*COHESIVE SECTION" in text
     m = read_abaqus(path)
@@ -32,7 +36,10 @@ def test_paraview_file_round_trips_particle_mesh(case2, tmp_path, suffix):
     write_mesh(case2, path)
     back = read_particle_mesh(path)
     assert (back.n_triangles, back.n_cohesive, back.n_particles) == (
-        case2.n_triangles, case2.n_cohesive, 4)
+        case2.n_triangles,
+        case2.n_cohesive,
+        4,
+    )
     assert back.boundary_edges.shape == case2.boundary_edges.shape
     np.testing.assert_array_equal(back.cohesive_triangles, case2.cohesive_triangles)
 

@@ -19,7 +19,10 @@ def _copy_workflow(root, dest):
 def _snakemake(*args, cwd):
     return subprocess.run(
         [sys.executable, "-m", "snakemake", "--cores", "2", *args],
-        cwd=cwd, capture_output=True, text=True, timeout=600,
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
 
 
@@ -46,9 +49,12 @@ def test_fig03_builds_from_clean_copy(root, tmp_path):
             assert abs(data["n_triangles"] / data["paper_n_triangles"] - 1) <= 0.05
 
 
-@pytest.mark.parametrize("bad,expect", [
-    ("particle: 0.5", "config error: friction.particle = 1.5: must be <= 1"),
-])
+@pytest.mark.parametrize(
+    "bad,expect",
+    [
+        ("particle: 0.5", "config error: friction.particle = 1.5: must be <= 1"),
+    ],
+)
 def test_workflow_stops_with_one_line_on_bad_config(root, tmp_path, bad, expect):
     _copy_workflow(root, tmp_path)
     cfg = tmp_path / "config" / "config.yaml"
@@ -64,7 +70,10 @@ def test_slurm_profile_dry_run_plans_every_job(root, tmp_path):
     shutil.copytree(root / "profiles", tmp_path / "profiles")
     out = subprocess.run(
         [sys.executable, "-m", "snakemake", "--profile", "profiles/slurm", "-n"],
-        cwd=tmp_path, capture_output=True, text=True, timeout=300,
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert out.returncode == 0, out.stdout + out.stderr
     assert "This was a dry-run" in out.stdout

@@ -37,7 +37,9 @@ def _mesh_options(config: dict) -> dict:
 def particle_layout(config: dict, specs: tuple[ParticleSpec, ...] | list[ParticleSpec]):
     """Centres (n, 2) mm of ``specs`` on the rail as the config places them."""
     p = config["particles"]
-    return particle_centres(list(specs), p["start"], p.get("row_gap", 1.0), p.get("initial_gap", 0.0))
+    return particle_centres(
+        list(specs), p["start"], p.get("row_gap", 1.0), p.get("initial_gap", 0.0)
+    )
 
 
 def case_particle_mesh(config: dict, case: str | Case) -> CohesiveMesh:

@@ -110,7 +110,9 @@ def cmd_mesh(args) -> int:
             if a <= 0 or b <= 0:
                 raise UserError(f"--axes = {a} {b}: both must be > 0 mm")
             if a < b:
-                raise UserError(f"--axes = {a} {b}: aspect ratio {a / b:.3g} must be >= 1 (major first)")
+                raise UserError(
+                    f"--axes = {a} {b}: aspect ratio {a / b:.3g} must be >= 1 (major first)"
+                )
             spec = ParticleSpec(a, b)
         if args.size is not None:
             if args.size <= 0:
@@ -153,7 +155,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("mesh", help="mesh a particle, a case or the rail")
     msub = s.add_subparsers(dest="what", required=True)
-    for name, helptext in (("particle", "one particle"), ("case", "a configured case"), ("rail", "the rail")):
+    for name, helptext in (
+        ("particle", "one particle"),
+        ("case", "a configured case"),
+        ("rail", "the rail"),
+    ):
         m = msub.add_parser(name, help=helptext)
         if name == "particle":
             g = m.add_mutually_exclusive_group(required=True)
@@ -176,7 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("which", choices=["solver"], help="which benchmark")
     s.add_argument("--json", action="store_true")
     s.add_argument("--steps", type=int, default=None, help="time steps to run")
-    s.add_argument("--threads", type=int, nargs="+", default=None, help="thread counts (default 1 2)")
+    s.add_argument(
+        "--threads", type=int, nargs="+", default=None, help="thread counts (default 1 2)"
+    )
     s.set_defaults(func=cmd_bench)
     return p
 

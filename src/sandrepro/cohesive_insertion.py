@@ -66,9 +66,9 @@ def orient_counterclockwise(nodes: np.ndarray, triangles: np.ndarray) -> np.ndar
     """Return ``triangles`` with every row reordered to positive (counter-clockwise) area."""
     tri = np.array(triangles, dtype=np.int64, copy=True)
     p = nodes[tri]
-    cross = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (
-        p[:, 2, 0] - p[:, 0, 0]
-    ) * (p[:, 1, 1] - p[:, 0, 1])
+    cross = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 2, 0] - p[:, 0, 0]) * (
+        p[:, 1, 1] - p[:, 0, 1]
+    )
     flip = cross < 0
     tri[flip, 1], tri[flip, 2] = tri[flip, 2].copy(), tri[flip, 1].copy()
     return tri

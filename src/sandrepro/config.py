@@ -62,9 +62,7 @@ def _allowed(error) -> str:
         allowed = sorted(error.schema.get("properties", {}))
         return f"{error.message}; allowed keys: {', '.join(allowed)}"
     if v == "oneOf":
-        return "needs exactly one of " + " or ".join(
-            "/".join(o.get("required", [])) for o in s
-        )
+        return "needs exactly one of " + " or ".join("/".join(o.get("required", [])) for o in s)
     return error.message
 
 
@@ -173,7 +171,5 @@ def get_case(config: dict, name: str) -> Case:
     """The case called ``name``; ConfigError naming the known cases otherwise."""
     all_cases = cases(config)
     if name not in all_cases:
-        raise ConfigError(
-            f"unknown case {name!r}; known cases: {', '.join(all_cases)}"
-        )
+        raise ConfigError(f"unknown case {name!r}; known cases: {', '.join(all_cases)}")
     return all_cases[name]

@@ -160,7 +160,12 @@ def mesh_particles(
     offset = 0
     for k, (spec, c) in enumerate(zip(specs, centres)):
         nodes, tri = mesh_ellipse(
-            spec.major, spec.minor, size, (float(c[0]), float(c[1])), algorithm, boundary_seed_factor
+            spec.major,
+            spec.minor,
+            size,
+            (float(c[0]), float(c[1])),
+            algorithm,
+            boundary_seed_factor,
         )
         all_nodes.append(nodes)
         all_tri.append(tri + offset)

@@ -62,7 +62,9 @@ def rail_to_meshio(rail: RailMesh) -> meshio.Mesh:
     flag = np.zeros(rail.n_nodes, dtype=np.int32)
     flag[rail.top_nodes] = 1
     flag[rail.bottom_nodes] = 2
-    return meshio.Mesh(_points3d(rail.nodes), [("triangle", rail.triangles)], point_data={"boundary": flag})
+    return meshio.Mesh(
+        _points3d(rail.nodes), [("triangle", rail.triangles)], point_data={"boundary": flag}
+    )
 
 
 def _abaqus_sections(material: dict | None, cohesive: dict | None) -> str:
@@ -70,7 +72,8 @@ def _abaqus_sections(material: dict | None, cohesive: dict | None) -> str:
     lines = ["** Sections and materials (sandrepro, units mm N MPa t s)"]
     lines += ["*SOLID SECTION, ELSET=BULK, MATERIAL=QUARTZ", "1.,"]
     lines += [
-        "*COHESIVE SECTION, ELSET=CIE, MATERIAL=CIE, RESPONSE=TRACTION SEPARATION, THICKNESS=SPECIFIED",
+        "*COHESIVE SECTION, ELSET=CIE, MATERIAL=CIE, RESPONSE=TRACTION SEPARATION,"
+        " THICKNESS=SPECIFIED",
         "1., 1.",
     ]
     if material:
@@ -80,9 +83,13 @@ def _abaqus_sections(material: dict | None, cohesive: dict | None) -> str:
         c = cohesive
         lines += ["*MATERIAL, NAME=CIE", "*DENSITY", "1e-12,"]
         lines += ["*ELASTIC, TYPE=TRACTION", f"{c['k_n']:.6g}, {c['k_s']:.6g}, {c['k_s']:.6g}"]
-        lines += ["*DAMAGE INITIATION, CRITERION=QUADS", f"{c['N_max']:.6g}, {c['S_max']:.6g}, {c['S_max']:.6g}"]
         lines += [
-            f"*DAMAGE EVOLUTION, TYPE=ENERGY, SOFTENING=LINEAR, MIXED MODE BEHAVIOR=BK, POWER={c['eta']:.6g}",
+            "*DAMAGE INITIATION, CRITERION=QUADS",
+            f"{c['N_max']:.6g}, {c['S_max']:.6g}, {c['S_max']:.6g}",
+        ]
+        lines += [
+            "*DAMAGE EVOLUTION, TYPE=ENERGY, SOFTENING=LINEAR, MIXED MODE BEHAVIOR=BK,"
+            f" POWER={c['eta']:.6g}",
             f"{c['G_n']:.6g}, {c['G_s']:.6g}, {c['G_s']:.6g}",
         ]
     return "\n".join(lines) + "\n"
@@ -140,7 +147,9 @@ def read_particle_mesh(path: str | Path) -> CohesiveMesh:
     try:
         m = read_abaqus(path) if path.suffix.lower() == ABAQUS_SUFFIX else meshio.read(str(path))
     except (Exception, SystemExit) as exc:  # meshio raises many kinds, or exits
-        raise ValueError(f"{path}: not a readable mesh file ({exc.__class__.__name__}: {exc})") from None
+        raise ValueError(
+            f"{path}: not a readable mesh file ({exc.__class__.__name__}: {exc})"
+        ) from None
     blocks = {c.type: c.data for c in m.cells}
     if "triangle" not in blocks:
         raise ValueError(f"{path}: no triangles in the mesh")

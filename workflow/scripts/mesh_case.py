@@ -12,9 +12,7 @@ with rule_log(snakemake.log[0]):
     with atomic_path(snakemake.output.mesh) as tmp:
         write_mesh(mesh, tmp)
     with atomic_path(snakemake.output.inp) as tmp:
-        write_mesh(
-            mesh, tmp, material=config["materials"]["particle"], cohesive=config["cohesive"]
-        )
+        write_mesh(mesh, tmp, material=config["materials"]["particle"], cohesive=config["cohesive"])
     summary = {
         "case": snakemake.wildcards.case,
         "n_particles": mesh.n_particles,

@@ -38,8 +38,9 @@ def _load_all() -> None:
                 raise
 
 
-def check(quantity: str, measured: float, reference: float, tolerance: float,
-          absolute: bool = False) -> dict:
+def check(
+    quantity: str, measured: float, reference: float, tolerance: float, absolute: bool = False
+) -> dict:
     """One check; ``rel_error = |measured - reference| / |reference|`` (or absolute error)."""
     measured, reference = float(measured), float(reference)
     err = abs(measured - reference)
@@ -113,6 +114,7 @@ def main(case_names: list[str], overrides: list[str], as_json: bool) -> int:
             for c in r["checks"]:
                 print(
                     f"    {c['quantity']}: measured {c['measured']:.6g}, reference "
-                    f"{c['reference']:.6g}, error {c['rel_error']:.3g} (tolerance {c['tolerance']:.3g})"
+                    f"{c['reference']:.6g}, error {c['rel_error']:.3g} "
+                    f"(tolerance {c['tolerance']:.3g})"
                 )
     return 0 if all(r["passed"] for r in results) else 1
