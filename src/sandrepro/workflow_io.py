@@ -43,6 +43,7 @@ def write_json(data, path: str | Path) -> None:
     try:
         with os.fdopen(fd, "w") as f:
             json.dump(data, f, indent=2)
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -60,6 +61,7 @@ def atomic_path(path: str | Path):
         os.close(fd)
         try:
             yield Path(tmp)
+            os.chmod(tmp, 0o644)
             os.replace(tmp, final)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)

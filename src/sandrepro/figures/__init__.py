@@ -35,6 +35,7 @@ def save(fig, outputs: list[str | Path]) -> None:
         os.close(fd)
         try:
             fig.savefig(tmp, format=out.suffix.lstrip("."))
+            os.chmod(tmp, 0o644)
             os.replace(tmp, out)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)

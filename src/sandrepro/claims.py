@@ -1,0 +1,648 @@
+"""The paper's nine claims (MODEL.md, "What the paper concludes"), evaluated from our data.
+
+Each ``claim_N(datasets, ...)`` takes the study datasets (:func:`sandrepro.datasets.study_dataset`,
+``{"size": ds, "shape": ds, "number": ds}``; a missing study may be absent or ``None``) and
+returns::
+
+    {"id": N, "claim": text, "paper": what the paper reports, "ours": what our data give,
+     "verdict": "reproduced" | "not reproduced" | "not evaluated", "numbers": {...}}
+
+Every verdict is computed from the data against the thresholds below, which are module
+constants and keyword arguments of each claim function; nothing is decided in advance. A
+claim whose cases were not run (or did not reach the end of the travel) is
+``"not evaluated"`` with the reason in ``ours`` and ``numbers["reason"]``.
+
+Quantities (wheel displacement x in mm, mu dimensionless):
+
+* peak: the largest mu of a case over the travel;
+* normalised peak: the largest ``mu_normalised`` = mu / (the case's final fragment count),
+  the paper's normalisation ("divided by the total number of fragments for each case");
+* x at fraction f of the peak: the first x where mu >= f * peak;
+* spread of a set of peaks: (max - min) / mean;
+* coefficient of variation (CV): standard deviation (ddof 0) / mean;
+* end level: the mean mu over the last ``END_WINDOW_MM`` of travel.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+
+import numpy as np
+import xarray as xr
+
+from .datasets import NORMALISED_VARIABLE, select_operation
+
+REPRODUCED = "reproduced"
+NOT_REPRODUCED = "not reproduced"
+NOT_EVALUATED = "not evaluated"
+
+# --- thresholds (every one is an argument of the claim that uses it) ---------------------------
+
+#: mm of wheel travel at which the wheel's contact patch reaches a particle 55 mm ahead
+#: (MODEL.md, derived: half-width 12.9 mm); start of the first-contact window (claim 1). The
+#: window starts earlier if our data show cohesive elements deleted earlier.
+FIRST_CONTACT_MM = 42.0
+#: The first-contact (fracture) stage ends when this share of cohesive elements is deleted
+#: (claim 1): afterwards the wheel rolls on fragments.
+BROKEN_FRACTION = 0.5
+#: Claim 1: "negligible" = mean |mu| in the first-contact window below this fraction of the
+#: peak mu reached after it.
+NEGLIGIBLE_RATIO = 0.2
+#: Claims 2, 3: normalised curves "converge"/"overlap" = the CV of the normalised peaks is
+#: below this fraction of the CV of the raw peaks.
+CONVERGE_CV_FACTOR = 0.5
+#: Claim 3: the "rise" of a curve is where mu first reaches this fraction of its peak.
+RISE_FRACTION = 0.5
+#: Claim 3: a curve has "reached its plateau" where mu first reaches this fraction of its peak.
+PLATEAU_FRACTION = 0.9
+#: Claim 4: traction per-fragment peak over braking per-fragment peak must exceed this.
+CLAIM4_MIN_RATIO = 1.0
+#: Claims 5, 7: "barely changes"/"coincide" = spread of the peaks below this.
+SPREAD_TOLERANCE = 0.25
+#: Claim 6: particles of at least this aspect ratio count as elongated (3:1, 4:1), the others
+#: as round (1:1, 2:1).
+ELONGATED_ASPECT = 2.5
+#: Claim 6: "reaches its peak" at the first x where mu >= this fraction of the peak.
+PEAK_REACH_FRACTION = 0.95
+#: Claim 8: the end level is the mean mu over the last this many mm of travel.
+END_WINDOW_MM = 10.0
+#: Claim 8: the single particle's end level over the largest of the others must exceed this.
+CLAIM8_MIN_RATIO = 1.0
+#: Claim 9: traction leaves fragments behind = mean share of fragments ahead of the wheel
+#: contact point at the end at most this; braking pushes them ahead = at least
+#: ``CLAIM9_BRAKING_AHEAD_MIN``.
+CLAIM9_TRACTION_AHEAD_MAX = 0.5
+CLAIM9_BRAKING_AHEAD_MIN = 0.5
+#: Claim 9: the last snapshot must be within this many mm of the end of travel.
+SNAPSHOT_END_TOLERANCE_MM = 10.0
+#: A monotonic trend needs at least this many cases; a comparison at least MIN_COMPARE_CASES.
+MIN_TREND_CASES = 3
+MIN_COMPARE_CASES = 2
+
+#: What the paper reports (section 3; Fig. 5(b) and 6(b) for the per-fragment peaks).
+PAPER_PER_FRAGMENT_PEAK = {"traction": 0.0010, "braking": 0.00025}
+
+CLAIMS = {
+    1: "The enhancement during the first wheel-particle contact is negligible; it rises once "
+       "the wheel rolls on fragments.",
+    2: "Traction: the magnitude grows with particle size; divided by fragment count the curves "
+       "converge.",
+    3: "Braking: the rise comes later (fragments are chopped and spread); small particles "
+       "plateau early, big ones keep rising; normalised curves overlap.",
+    4: "Per fragment, the traction peak (about 0.0010) is higher than the braking peak "
+       "(about 0.00025).",
+    5: "Shape under traction: the aspect ratio barely changes the enhancement.",
+    6: "Shape under braking: 3:1 and 4:1 reach a higher peak, later, than 1:1 and 2:1.",
+    7: "Number under traction: Cases 1-3 coincide.",
+    8: "Number under braking: the single particle (Case 1) ends higher.",
+    9: "Fragments are left on the rail behind a rolling wheel and pushed ahead by a sliding "
+       "one (Fig. 12).",
+}
+
+PAPER = {
+    1: "Fig. 5(a): negligible at the fracture stage for all particles, sharp rise after.",
+    2: "Fig. 5: peaks grow 0.71 < 1 < 2 mm; normalised curves converge.",
+    3: "Fig. 6: braking rise at a larger displacement; 0.71, 1 mm plateau early, 2, 2.8 mm "
+       "rise to the end; normalised curves overlap.",
+    4: "Per-fragment peaks ca. 0.0010 (traction, Fig. 5(b)) and ca. 0.00025 (braking, "
+       "Fig. 6(b)): ratio ca. 4.",
+    5: "Fig. 7: same trend, similar peak for 1:1 to 4:1.",
+    6: "Fig. 8: 1:1, 2:1 reach a lower peak earlier; 3:1, 4:1 a higher peak later.",
+    7: "Fig. 11(a): the three cases coincide.",
+    8: "Fig. 11(b): Case 1 ends with a higher enhancement than Cases 2 and 3.",
+    9: "Fig. 4(c), 4(f), 12: traction passes the fragments; braking holds most of them ahead "
+       "of the wheel to the end.",
+}
+
+
+# --- helpers -------------------------------------------------------------------------------------
+
+
+def _f(v) -> float | None:
+    """JSON-safe float (None for NaN/inf)."""
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+def _g(v, digits: int = 3) -> str:
+    v = _f(v)
+    return "n/a" if v is None else f"{v:.{digits}g}"
+
+
+def _result(cid: int, verdict: str, ours: str, numbers: dict) -> dict:
+    return {
+        "id": cid,
+        "claim": CLAIMS[cid],
+        "paper": PAPER[cid],
+        "ours": ours,
+        "verdict": verdict,
+        "numbers": numbers,
+    }
+
+
+def _not_evaluated(cid: int, reason: str, **numbers) -> dict:
+    return _result(cid, NOT_EVALUATED, f"not evaluated: {reason}", {"reason": reason, **numbers})
+
+
+def _verdict(ok: bool) -> str:
+    return REPRODUCED if ok else NOT_REPRODUCED
+
+
+class _Missing(Exception):
+    """Data a claim needs are not there; the message is the reason."""
+
+
+def _cases(datasets: Mapping, study: str, operation: str | None, minimum: int) -> xr.Dataset:
+    """Complete cases of ``study`` (and ``operation``); _Missing if fewer than ``minimum``."""
+    ds = datasets.get(study) if datasets else None
+    if ds is None:
+        raise _Missing(f"no '{study}' study dataset (cases not run)")
+    sub = select_operation(ds, operation) if operation else ds
+    complete = np.asarray(sub["complete"].values).astype(bool) if "complete" in sub else None
+    if complete is not None and not complete.all():
+        unfinished = [str(c) for c in sub["case"].values[~complete]]
+        sub = sub.isel(case=np.flatnonzero(complete))
+    else:
+        unfinished = []
+    if sub.sizes["case"] < minimum:
+        what = f"{study}/{operation}" if operation else study
+        have = ", ".join(map(str, sub["label"].values)) or "none"
+        extra = f"; unfinished: {', '.join(unfinished)}" if unfinished else ""
+        raise _Missing(f"{what} needs at least {minimum} complete cases, has {have}{extra}")
+    return sub
+
+
+def _x(ds: xr.Dataset) -> np.ndarray:
+    return np.asarray(ds["wheel_displacement"].values, dtype=float)
+
+
+def _peaks(ds: xr.Dataset, var: str = "mu") -> np.ndarray:
+    return np.asarray(ds[var].max("wheel_displacement", skipna=True).values, dtype=float)
+
+
+def _first_reach(x: np.ndarray, y: np.ndarray, level: float) -> float:
+    """First x (mm) where ``y >= level``; NaN if never."""
+    hit = np.flatnonzero(np.nan_to_num(y, nan=-np.inf) >= level)
+    return float(x[hit[0]]) if hit.size else math.nan
+
+
+def _reach(ds: xr.Dataset, fraction: float) -> np.ndarray:
+    """Per case, first x (mm) where mu reaches ``fraction`` of its own peak."""
+    x = _x(ds)
+    mu = np.asarray(ds["mu"].values, dtype=float)
+    return np.array([_first_reach(x, m, fraction * np.nanmax(m)) for m in mu])
+
+
+def _end_level(ds: xr.Dataset, window_mm: float) -> np.ndarray:
+    x = _x(ds)
+    sel = x >= x[-1] - window_mm
+    return np.nanmean(np.asarray(ds["mu"].values, dtype=float)[:, sel], axis=1)
+
+
+def _label_number(label: str, pattern: str) -> float:
+    m = re.search(pattern, label)
+    return float(m.group(1)) if m else math.nan
+
+
+def size_of(ds: xr.Dataset) -> np.ndarray:
+    """Particle diameter (mm) per case: the ``major_mm`` coordinate, else from the label."""
+    if "major_mm" in ds.coords and np.isfinite(ds["major_mm"].values).all():
+        return np.asarray(ds["major_mm"].values, dtype=float)
+    pattern = r"([0-9]*\.?[0-9]+)\s*mm"
+    return np.array([_label_number(str(lb), pattern) for lb in ds["label"].values])
+
+
+def aspect_of(ds: xr.Dataset) -> np.ndarray:
+    """Aspect ratio (-) per case: ``major_mm / minor_mm``, else from a label like ``3to1``."""
+    if {"major_mm", "minor_mm"} <= set(ds.coords):
+        a = np.asarray(ds["major_mm"].values / ds["minor_mm"].values, dtype=float)
+        if np.isfinite(a).all():
+            return a
+    out = []
+    for lb in map(str, ds["label"].values):
+        m = re.search(r"([0-9.]+)\s*(?:to|:)\s*([0-9.]+)", lb)
+        out.append(float(m.group(1)) / float(m.group(2)) if m else math.nan)
+    return np.asarray(out)
+
+
+def count_of(ds: xr.Dataset) -> np.ndarray:
+    """Number of particles per case: ``particle_count``, else the run's ``n_particles``."""
+    for name in ("particle_count", "n_particles"):
+        if name in ds.variables and np.isfinite(ds[name].values).all():
+            return np.asarray(ds[name].values, dtype=float)
+    return np.array([_label_number(str(lb), r"case\s*([0-9]+)") for lb in ds["label"].values])
+
+
+def _sorted(ds: xr.Dataset, key: np.ndarray) -> xr.Dataset:
+    if not np.isfinite(key).all():
+        raise _Missing("cannot order the cases (no particle size or shape in the data)")
+    return ds.isel(case=np.argsort(key, kind="stable"))
+
+
+def _cv(v: np.ndarray) -> float:
+    m = float(np.mean(v))
+    return float(np.std(v) / abs(m)) if m != 0 else math.nan
+
+
+def _spread(v: np.ndarray) -> float:
+    m = float(np.mean(v))
+    return float((np.max(v) - np.min(v)) / abs(m)) if m != 0 else math.nan
+
+
+def _by_label(ds: xr.Dataset, values) -> dict:
+    return {str(lb): _f(v) for lb, v in zip(ds["label"].values, values)}
+
+
+# --- the claims ----------------------------------------------------------------------------------
+
+
+def claim_1(
+    datasets: Mapping,
+    first_contact_mm: float = FIRST_CONTACT_MM,
+    broken_fraction: float = BROKEN_FRACTION,
+    negligible_ratio: float = NEGLIGIBLE_RATIO,
+) -> dict:
+    """Claim 1: mu is negligible during the first contact, rises on the fragments.
+
+    For every complete case of every study: the first-contact window runs from
+    ``min(first_contact_mm, first x with a deleted cohesive element)`` to the first x where
+    ``fraction_deleted >= broken_fraction``; the ratio is mean |mu| in the window over the
+    peak mu after it. Reproduced if every ratio is below ``negligible_ratio``.
+    """
+    ratios, skipped = {}, {}
+    for study in ("size", "shape", "number"):
+        try:
+            ds = _cases(datasets, study, None, 1)
+        except _Missing:
+            continue
+        x = _x(ds)
+        for i, name in enumerate(map(str, ds["case"].values)):
+            mu = np.asarray(ds["mu"].values[i], dtype=float)
+            fd = np.asarray(ds["fraction_deleted"].values[i], dtype=float)
+            x_broken = _first_reach(x, fd, broken_fraction)
+            if not math.isfinite(x_broken):
+                skipped[name] = f"fraction_deleted never reaches {broken_fraction:g}"
+                continue
+            x_first = _first_reach(x, fd, 1e-12)
+            start = min(first_contact_mm, x_first) if math.isfinite(x_first) else first_contact_mm
+            window = (x >= start) & (x <= x_broken)
+            later = x > x_broken
+            if not window.any() or not later.any():
+                skipped[name] = "empty first-contact window or nothing after it"
+                continue
+            peak_after = np.nanmax(mu[later])
+            if not peak_after > 0:
+                skipped[name] = "no positive mu after the first contact"
+                continue
+            ratios[name] = {
+                "window_mm": [_f(start), _f(x_broken)],
+                "mean_abs_mu_window": _f(np.nanmean(np.abs(mu[window]))),
+                "peak_after": _f(peak_after),
+                "ratio": _f(np.nanmean(np.abs(mu[window])) / peak_after),
+            }
+    if not ratios:
+        return _not_evaluated(1, "no complete case with a broken particle", skipped=skipped)
+    worst_name = max(ratios, key=lambda n: ratios[n]["ratio"])
+    worst = ratios[worst_name]["ratio"]
+    ok = worst < negligible_ratio
+    ours = (
+        f"mean |mu| during first contact / later peak: at most {_g(worst)} ({worst_name}) "
+        f"over {len(ratios)} cases; threshold {negligible_ratio:g}"
+    )
+    if skipped:
+        ours += f"; {len(skipped)} cases skipped"
+    numbers = {"per_case": ratios, "max_ratio": worst, "threshold": negligible_ratio,
+               "skipped": skipped}
+    return _result(1, _verdict(ok), ours, numbers)
+
+
+def _convergence(ds: xr.Dataset, factor: float) -> dict:
+    raw = _peaks(ds, "mu")
+    norm = _peaks(ds, NORMALISED_VARIABLE)
+    cv_raw, cv_norm = _cv(raw), _cv(norm)
+    return {
+        "peaks": _by_label(ds, raw),
+        "normalised_peaks": _by_label(ds, norm),
+        "cv_raw": _f(cv_raw),
+        "cv_normalised": _f(cv_norm),
+        "converge": bool(cv_norm < factor * cv_raw),
+    }
+
+
+def claim_2(
+    datasets: Mapping,
+    converge_factor: float = CONVERGE_CV_FACTOR,
+    min_cases: int = MIN_TREND_CASES,
+) -> dict:
+    """Claim 2: traction peaks grow with size; normalised peaks converge.
+
+    Reproduced if the peak mu increases strictly with the diameter and the CV of the
+    normalised peaks is below ``converge_factor`` times the CV of the raw peaks.
+    """
+    try:
+        ds = _cases(datasets, "size", "traction", min_cases)
+        ds = _sorted(ds, size_of(ds))
+    except _Missing as exc:
+        return _not_evaluated(2, str(exc))
+    conv = _convergence(ds, converge_factor)
+    raw = _peaks(ds)
+    monotonic = bool(np.all(np.diff(raw) > 0))
+    ok = monotonic and conv["converge"]
+    sizes = size_of(ds)
+    chain = " < ".join(f"{_g(p)} ({_g(d)} mm)" for p, d in zip(raw, sizes)) if monotonic else (
+        ", ".join(f"{_g(d)} mm: {_g(p)}" for p, d in zip(raw, sizes)))
+    ours = (
+        f"peaks {chain} (monotonic: {'yes' if monotonic else 'no'}); CV of normalised peaks "
+        f"{_g(conv['cv_normalised'])} vs raw {_g(conv['cv_raw'])} (converge if < "
+        f"{converge_factor:g} x raw: {'yes' if conv['converge'] else 'no'})"
+    )
+    numbers = {**conv, "diameters_mm": [_f(d) for d in sizes], "monotonic": monotonic,
+               "converge_factor": converge_factor}
+    return _result(2, _verdict(ok), ours, numbers)
+
+
+def claim_3(
+    datasets: Mapping,
+    rise_fraction: float = RISE_FRACTION,
+    plateau_fraction: float = PLATEAU_FRACTION,
+    converge_factor: float = CONVERGE_CV_FACTOR,
+    min_cases: int = MIN_TREND_CASES,
+) -> dict:
+    """Claim 3: braking rises later; small sizes plateau early, big keep rising; overlap.
+
+    Three parts, all needed:
+    (a) for every size run in both operations, the x where mu first reaches
+    ``rise_fraction`` of its peak is larger under braking;
+    (b) under braking, the x where mu first reaches ``plateau_fraction`` of its peak is
+    smaller for every particle of the smaller half of the sizes than for any of the larger
+    half;
+    (c) the normalised braking curves overlap (CV test of claim 2).
+    """
+    try:
+        brk = _cases(datasets, "size", "braking", min_cases)
+        brk = _sorted(brk, size_of(brk))
+        trc = _cases(datasets, "size", "traction", 1)
+    except _Missing as exc:
+        return _not_evaluated(3, str(exc))
+    rise_b = dict(zip(map(str, brk["label"].values), _reach(brk, rise_fraction)))
+    rise_t = dict(zip(map(str, trc["label"].values), _reach(trc, rise_fraction)))
+    common = [lb for lb in rise_b if lb in rise_t]
+    if not common:
+        return _not_evaluated(3, "no particle size run under both traction and braking")
+    later = {lb: bool(rise_b[lb] > rise_t[lb]) for lb in common}
+    part_a = all(later.values())
+    plateau = _reach(brk, plateau_fraction)
+    half = brk.sizes["case"] // 2
+    small, big = plateau[:half], plateau[-half:] if half else plateau[:0]
+    part_b = bool(half > 0 and np.nanmax(small) < np.nanmin(big))
+    conv = _convergence(brk, converge_factor)
+    part_c = conv["converge"]
+    ok = part_a and part_b and part_c
+    ours = (
+        "rise (mu >= {rf:g} peak) braking vs traction: {rises} (later: {a}); "
+        "plateau ({pf:g} peak) at {plat} (small before big: {b}); normalised CV {cvn} vs raw "
+        "{cvr} (overlap: {c})"
+    ).format(
+        rf=rise_fraction,
+        rises=", ".join(f"{lb} {_g(rise_b[lb])}/{_g(rise_t[lb])} mm" for lb in common),
+        a="yes" if part_a else "no",
+        pf=plateau_fraction,
+        plat=", ".join(f"{lb} {_g(p)} mm" for lb, p in zip(map(str, brk["label"].values), plateau)),
+        b="yes" if part_b else "no",
+        cvn=_g(conv["cv_normalised"]), cvr=_g(conv["cv_raw"]), c="yes" if part_c else "no",
+    )
+    numbers = {
+        "rise_braking_mm": {k: _f(v) for k, v in rise_b.items()},
+        "rise_traction_mm": {k: _f(v) for k, v in rise_t.items()},
+        "rise_later": later,
+        "plateau_mm": _by_label(brk, plateau),
+        "small_plateau_first": part_b,
+        **{f"braking_{k}": v for k, v in conv.items()},
+        "parts": {"a_rise_later": part_a, "b_small_plateau_early": part_b,
+                  "c_normalised_overlap": part_c},
+    }
+    return _result(3, _verdict(ok), ours, numbers)
+
+
+def claim_4(datasets: Mapping, min_ratio: float = CLAIM4_MIN_RATIO) -> dict:
+    """Claim 4: the per-fragment traction peak exceeds the braking one.
+
+    Over the sizes run in both operations, the mean normalised peak under traction over the
+    mean under braking must exceed ``min_ratio``.
+    """
+    try:
+        trc = _cases(datasets, "size", "traction", 1)
+        brk = _cases(datasets, "size", "braking", 1)
+    except _Missing as exc:
+        return _not_evaluated(4, str(exc))
+    pt = dict(zip(map(str, trc["label"].values), _peaks(trc, NORMALISED_VARIABLE)))
+    pb = dict(zip(map(str, brk["label"].values), _peaks(brk, NORMALISED_VARIABLE)))
+    common = [lb for lb in pt if lb in pb]
+    if not common:
+        return _not_evaluated(4, "no particle size run under both traction and braking")
+    mt = float(np.mean([pt[lb] for lb in common]))
+    mb = float(np.mean([pb[lb] for lb in common]))
+    ratio = mt / mb if mb > 0 else math.inf
+    ok = ratio > min_ratio
+    paper_ratio = PAPER_PER_FRAGMENT_PEAK["traction"] / PAPER_PER_FRAGMENT_PEAK["braking"]
+    ours = (
+        f"per-fragment peak traction {_g(mt)} vs braking {_g(mb)} (mean over "
+        f"{', '.join(common)}): ratio {_g(ratio)} (paper {_g(paper_ratio)}; needs > {min_ratio:g})"
+    )
+    numbers = {
+        "traction_normalised_peaks": {lb: _f(pt[lb]) for lb in common},
+        "braking_normalised_peaks": {lb: _f(pb[lb]) for lb in common},
+        "traction_mean": _f(mt), "braking_mean": _f(mb), "ratio": _f(ratio),
+        "paper_traction": PAPER_PER_FRAGMENT_PEAK["traction"],
+        "paper_braking": PAPER_PER_FRAGMENT_PEAK["braking"], "paper_ratio": paper_ratio,
+        "min_ratio": min_ratio,
+    }
+    return _result(4, _verdict(ok), ours, numbers)
+
+
+def _spread_claim(cid: int, datasets: Mapping, study: str, operation: str, tolerance: float,
+                  min_cases: int, key) -> dict:
+    try:
+        ds = _cases(datasets, study, operation, min_cases)
+        ds = _sorted(ds, key(ds))
+    except _Missing as exc:
+        return _not_evaluated(cid, str(exc))
+    peaks = _peaks(ds)
+    spread = _spread(peaks)
+    ok = bool(spread < tolerance)
+    ours = (
+        f"peaks {', '.join(f'{lb}: {_g(p)}' for lb, p in zip(map(str, ds['label'].values), peaks))}"
+        f"; spread (max - min) / mean = {_g(spread)} (threshold {tolerance:g})"
+    )
+    numbers = {"peaks": _by_label(ds, peaks), "spread": _f(spread), "tolerance": tolerance}
+    return _result(cid, _verdict(ok), ours, numbers)
+
+
+def claim_5(datasets: Mapping, tolerance: float = SPREAD_TOLERANCE,
+            min_cases: int = MIN_COMPARE_CASES) -> dict:
+    """Claim 5: shape under traction barely matters: spread of the peaks below ``tolerance``."""
+    return _spread_claim(5, datasets, "shape", "traction", tolerance, min_cases, aspect_of)
+
+
+def claim_6(
+    datasets: Mapping,
+    elongated_aspect: float = ELONGATED_ASPECT,
+    peak_fraction: float = PEAK_REACH_FRACTION,
+) -> dict:
+    """Claim 6: under braking, elongated particles reach a higher peak, later.
+
+    Cases with aspect ratio >= ``elongated_aspect`` are elongated. Reproduced if every
+    elongated peak is above every round one and every elongated case first reaches
+    ``peak_fraction`` of its peak at a larger x than every round one.
+    """
+    try:
+        ds = _cases(datasets, "shape", "braking", MIN_COMPARE_CASES)
+        aspect = aspect_of(ds)
+        ds = _sorted(ds, aspect)
+        aspect = np.sort(aspect)
+    except _Missing as exc:
+        return _not_evaluated(6, str(exc))
+    long_ = aspect >= elongated_aspect
+    if long_.all() or not long_.any():
+        return _not_evaluated(6, f"needs cases both below and above aspect {elongated_aspect:g}")
+    peaks = _peaks(ds)
+    at = _reach(ds, peak_fraction)
+    higher = bool(np.min(peaks[long_]) > np.max(peaks[~long_]))
+    later = bool(np.min(at[long_]) > np.max(at[~long_]))
+    ok = higher and later
+    labels = list(map(str, ds["label"].values))
+    ours = (
+        f"peaks {', '.join(f'{lb}: {_g(p)}' for lb, p in zip(labels, peaks))} (elongated "
+        f"higher: {'yes' if higher else 'no'}); reached ({peak_fraction:g} peak) at "
+        f"{', '.join(f'{lb}: {_g(a)} mm' for lb, a in zip(labels, at))} (later: "
+        f"{'yes' if later else 'no'})"
+    )
+    numbers = {"peaks": _by_label(ds, peaks), "peak_reached_mm": _by_label(ds, at),
+               "aspect": _by_label(ds, aspect), "elongated_higher": higher,
+               "elongated_later": later, "elongated_aspect": elongated_aspect}
+    return _result(6, _verdict(ok), ours, numbers)
+
+
+def claim_7(datasets: Mapping, tolerance: float = SPREAD_TOLERANCE,
+            min_cases: int = MIN_COMPARE_CASES) -> dict:
+    """Claim 7: number cases coincide under traction: spread of the peaks below ``tolerance``."""
+    return _spread_claim(7, datasets, "number", "traction", tolerance, min_cases, count_of)
+
+
+def claim_8(
+    datasets: Mapping,
+    window_mm: float = END_WINDOW_MM,
+    min_ratio: float = CLAIM8_MIN_RATIO,
+) -> dict:
+    """Claim 8: under braking the single particle ends higher.
+
+    End level = mean mu over the last ``window_mm`` of travel. Reproduced if the single
+    particle's end level over the largest end level of the multi-particle cases exceeds
+    ``min_ratio``.
+    """
+    try:
+        ds = _cases(datasets, "number", "braking", MIN_COMPARE_CASES)
+        count = count_of(ds)
+        ds = _sorted(ds, count)
+        count = np.sort(count)
+    except _Missing as exc:
+        return _not_evaluated(8, str(exc))
+    single = count == 1
+    if single.sum() != 1 or single.all():
+        return _not_evaluated(8, "needs one single-particle case and at least one multi-particle")
+    end = _end_level(ds, window_mm)
+    ratio = float(end[single][0] / np.max(end[~single])) if np.max(end[~single]) > 0 else math.inf
+    ok = ratio > min_ratio
+    labels = list(map(str, ds["label"].values))
+    ours = (
+        f"mean mu over the last {window_mm:g} mm: "
+        f"{', '.join(f'{lb}: {_g(e)}' for lb, e in zip(labels, end))}; single / largest other "
+        f"= {_g(ratio)} (needs > {min_ratio:g})"
+    )
+    numbers = {"end_level": _by_label(ds, end), "ratio": _f(ratio), "window_mm": window_mm,
+               "min_ratio": min_ratio}
+    return _result(8, _verdict(ok), ours, numbers)
+
+
+def claim_9(
+    datasets: Mapping,
+    traction_ahead_max: float = CLAIM9_TRACTION_AHEAD_MAX,
+    braking_ahead_min: float = CLAIM9_BRAKING_AHEAD_MIN,
+    end_tolerance_mm: float = SNAPSHOT_END_TOLERANCE_MM,
+) -> dict:
+    """Claim 9: rolling leaves fragments behind, sliding pushes them ahead.
+
+    From the last snapshot of every complete case with snapshots (within
+    ``end_tolerance_mm`` of the end of travel): the share of fragments whose centroid is
+    ahead of the wheel contact point (x > wheel-centre x). Reproduced if its mean is at
+    most ``traction_ahead_max`` under traction and at least ``braking_ahead_min`` under
+    braking.
+    """
+    shares: dict[str, dict[str, float]] = {"traction": {}, "braking": {}}
+    for study in ("size", "shape", "number"):
+        ds = datasets.get(study) if datasets else None
+        if ds is None or "final_fraction_ahead" not in ds:
+            continue
+        travel = float(ds.attrs.get("travel_mm", _x(ds)[-1]))
+        for i, name in enumerate(map(str, ds["case"].values)):
+            op = str(ds["operation"].values[i])
+            share = float(ds["final_fraction_ahead"].values[i])
+            at = float(ds["final_snapshot_displacement"].values[i])
+            complete = bool(ds["complete"].values[i]) if "complete" in ds else True
+            if (op in shares and complete and math.isfinite(share)
+                    and at >= travel - end_tolerance_mm):
+                shares[op][name] = share
+    missing = [op for op, v in shares.items() if not v]
+    if missing:
+        return _not_evaluated(
+            9, f"no final fragment snapshot near the end of travel for {' and '.join(missing)}")
+    mt = float(np.mean(list(shares["traction"].values())))
+    mb = float(np.mean(list(shares["braking"].values())))
+    ok = mt <= traction_ahead_max and mb >= braking_ahead_min
+    nt, nb = len(shares["traction"]), len(shares["braking"])
+    ours = (
+        f"share of fragments ahead of the wheel at the end: traction {_g(mt)} "
+        f"({nt} case{'s' * (nt != 1)}, needs <= {traction_ahead_max:g}), braking {_g(mb)} "
+        f"({nb} case{'s' * (nb != 1)}, needs >= {braking_ahead_min:g})"
+    )
+    numbers = {"traction_share_ahead": {k: _f(v) for k, v in shares["traction"].items()},
+               "braking_share_ahead": {k: _f(v) for k, v in shares["braking"].items()},
+               "traction_mean": _f(mt), "braking_mean": _f(mb),
+               "traction_ahead_max": traction_ahead_max, "braking_ahead_min": braking_ahead_min}
+    return _result(9, _verdict(ok), ours, numbers)
+
+
+CLAIM_FUNCTIONS = {1: claim_1, 2: claim_2, 3: claim_3, 4: claim_4, 5: claim_5, 6: claim_6,
+                   7: claim_7, 8: claim_8, 9: claim_9}
+
+
+def evaluate_claims(datasets: Mapping[str, xr.Dataset | None],
+                    options: Mapping[int, Mapping] | None = None) -> list[dict]:
+    """All nine claims, in order.
+
+    Parameters
+    ----------
+    datasets : mapping
+        ``{"size": ds, "shape": ds, "number": ds}``; a study not run may be absent or None.
+    options : mapping, optional
+        ``{claim id: {keyword: value}}`` threshold overrides passed to the claim function.
+    """
+    options = options or {}
+    return [fn(datasets, **dict(options.get(cid, {}))) for cid, fn in CLAIM_FUNCTIONS.items()]
+
+
+def thresholds() -> dict[str, float]:
+    """The module's threshold constants by name (for the report)."""
+    names = [
+        "FIRST_CONTACT_MM", "BROKEN_FRACTION", "NEGLIGIBLE_RATIO", "CONVERGE_CV_FACTOR",
+        "RISE_FRACTION", "PLATEAU_FRACTION", "CLAIM4_MIN_RATIO", "SPREAD_TOLERANCE",
+        "ELONGATED_ASPECT", "PEAK_REACH_FRACTION", "END_WINDOW_MM", "CLAIM8_MIN_RATIO",
+        "CLAIM9_TRACTION_AHEAD_MAX", "CLAIM9_BRAKING_AHEAD_MIN", "SNAPSHOT_END_TOLERANCE_MM",
+        "MIN_TREND_CASES", "MIN_COMPARE_CASES",
+    ]
+    return {n: globals()[n] for n in names}

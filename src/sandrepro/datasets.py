@@ -1,0 +1,479 @@
+"""Study datasets: the per-case run files of one study on a common wheel-displacement grid.
+
+The simulation stage writes one netCDF file per case (``docs/run_output.md``); this module
+reads the files of one study (``size``, ``shape`` or ``number``), interpolates every time
+history onto a common grid of wheel displacement (mm), and stacks the cases along a ``case``
+dimension with ``label`` and ``operation`` coordinates. One dataset per study holds the cases
+of both operations; select one with ``ds.where(ds.operation == "braking", drop=True)`` or
+:func:`select_operation`.
+
+Snapshot variables (fragment positions) differ in size from case to case and are not stacked;
+the quantities the claims need from them (share of fragments ahead of the wheel contact point
+at the last snapshot) are reduced here to one number per case. The figures that draw the
+fragments read the per-case files directly (:func:`read_case`, :func:`snapshot_fragments`).
+
+Units: mm, N, s, mJ; ``mu`` and the other ratios are dimensionless (``"1"``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import tempfile
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import __version__
+
+#: Studies of the paper (section 3): particle size, particle shape, particle number.
+STUDIES = ("size", "shape", "number")
+
+#: Time histories stacked into the study dataset: name -> (units, long_name).
+HISTORY_VARIABLES: dict[str, tuple[str, str]] = {
+    "mu": ("1", "adhesion enhancement F / N (positive when it helps the operation)"),
+    "mu_per_fragment": ("1", "adhesion enhancement per fragment, mu / n_fragments"),
+    "n_fragments": ("1", "number of fragments (groups joined by intact cohesive elements)"),
+    "F_x": ("N", "tangential force on the wheel reference point (+x)"),
+    "F_y": ("N", "normal force on the wheel reference point"),
+    "M_z": ("N mm", "moment on the wheel reference point"),
+    "wheel_rotation": ("rad", "wheel rotation"),
+    "fraction_deleted": ("1", "share of cohesive elements deleted"),
+    "E_kinetic": ("mJ", "kinetic energy"),
+    "E_strain": ("mJ", "strain energy"),
+    "E_cohesive": ("mJ", "recoverable cohesive energy"),
+    "E_fracture": ("mJ", "fracture energy dissipated by the cohesive elements"),
+    "E_viscous": ("mJ", "energy dissipated by bulk viscosity"),
+    "E_contact": ("mJ", "contact penalty energy"),
+    "E_friction": ("mJ", "energy dissipated by friction"),
+    "W_external": ("mJ", "work of the external loads"),
+    "energy_balance_error": ("1", "relative energy balance error"),
+    "kinetic_to_internal": ("1", "kinetic over internal energy of particle and rail"),
+    "max_penetration": ("mm", "largest contact penetration so far"),
+}
+
+#: Derived here, not in the run file: the paper's normalisation (section 3.2, "divided by the
+#: total number of fragments for each case"): mu over the case's final fragment count.
+NORMALISED_VARIABLE = "mu_normalised"
+
+#: Histories that are step functions of time (counts): interpolated as the last value reached.
+STEP_VARIABLES = ("n_fragments",)
+
+#: A run counts as complete when its history reaches ``travel_mm - COMPLETE_TOLERANCE_MM``.
+COMPLETE_TOLERANCE_MM = 1.0
+
+#: Per-case scalars taken from the run file's global attributes: name -> (units, long_name).
+CASE_ATTRIBUTES: dict[str, tuple[str, str]] = {
+    "n_particles": ("1", "number of particles of the case"),
+    "n_triangles": ("1", "CPE3 triangles of the particle mesh"),
+    "n_cohesive": ("1", "cohesive elements of the particle mesh"),
+    "wheel_load_N": ("N", "wheel load N of mu = F_x / N"),
+    "wall_time_s": ("s", "wall time of the run"),
+}
+
+#: Per-case provenance strings taken from the run file's global attributes.
+CASE_PROVENANCE = ("sandrepro_version", "git_commit", "config_hash")
+
+
+# --- provenance ----------------------------------------------------------------------------------
+
+
+def git_commit(path: str | Path | None = None) -> str:
+    """Commit hash of the repository holding ``path`` (this package by default).
+
+    ``-dirty`` is appended when tracked files differ from the commit; ``"unknown"`` when git
+    or the repository is not available (an installed wheel).
+    """
+    where = Path(path) if path is not None else Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=10
+        )
+        if head.returncode != 0:
+            return "unknown"
+        commit = head.stdout.strip()
+        dirty = subprocess.run(
+            ["git", "diff", "--quiet", "HEAD", "--"], cwd=where, capture_output=True, timeout=10
+        )
+        return commit + ("-dirty" if dirty.returncode == 1 else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def hash_config(config: Mapping) -> str:
+    """Short SHA-256 (16 hex digits) of a config mapping, independent of key order."""
+    text = json.dumps(config, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def case_info(config: Mapping) -> dict[str, dict]:
+    """Particle axes (mm) and particle count of every configured case, by case name.
+
+    Returns ``{name: {"major_mm", "minor_mm", "particle_count"}}``, the optional
+    ``case_info`` argument of :func:`study_dataset`.
+    """
+    from .config import cases
+
+    out = {}
+    for name, case in cases(dict(config)).items():
+        spec = case.particles[0]
+        out[name] = {
+            "major_mm": float(spec.major),
+            "minor_mm": float(spec.minor),
+            "particle_count": len(case.particles),
+        }
+    return out
+
+
+# --- reading one case ----------------------------------------------------------------------------
+
+
+def read_case(path: str | Path) -> xr.Dataset:
+    """Load one per-case run file fully into memory (the file is closed on return)."""
+    with xr.open_dataset(path) as ds:
+        return ds.load()
+
+
+def _monotone_indices(x: np.ndarray) -> np.ndarray:
+    """Indices of samples that make ``x`` strictly increasing.
+
+    Samples behind the running maximum (the wheel jittering backwards by round-off) are
+    dropped, and of equal values the last sample is kept: during the preload the wheel does
+    not move, and the state at ``x = 0`` is the one when rolling starts.
+    """
+    finite = np.isfinite(x)
+    xf = np.where(finite, x, -np.inf)
+    xm = np.maximum.accumulate(xf)
+    idx = np.flatnonzero(finite & (xf >= xm))
+    if idx.size == 0:
+        return idx
+    keep = np.ones(idx.size, dtype=bool)
+    keep[:-1] = x[idx[1:]] > x[idx[:-1]]
+    return idx[keep]
+
+
+def _interp(grid: np.ndarray, x: np.ndarray, y: np.ndarray, step: bool) -> np.ndarray:
+    """Interpolate ``y(x)`` at ``grid``; NaN outside the data (no extrapolation)."""
+    out = np.full(grid.shape, np.nan)
+    ok = np.isfinite(y)
+    x, y = x[ok], y[ok]
+    if x.size == 0:
+        return out
+    inside = (grid >= x[0] - 1e-9) & (grid <= x[-1] + 1e-9)
+    if step:
+        idx = np.searchsorted(x, grid[inside] + 1e-9, side="right") - 1
+        out[inside] = y[np.clip(idx, 0, x.size - 1)]
+    elif x.size == 1:
+        out[inside] = y[0]
+    else:
+        out[inside] = np.interp(grid[inside], x, y)
+    return out
+
+
+def snapshot_fragments(case: xr.Dataset, index: int = -1) -> dict[str, np.ndarray]:
+    """Fragments of one snapshot of a run file: centroid, area, triangles.
+
+    Parameters
+    ----------
+    case : xarray.Dataset
+        A per-case run file (with the snapshot variables of ``docs/run_output.md``).
+    index : int
+        Snapshot index (default: the last one).
+
+    Returns
+    -------
+    dict
+        ``id`` (k,) fragment labels; ``centroid`` (k, 2) area-weighted centroids (mm);
+        ``area`` (k,) fragment areas (mm^2); ``n_triangles`` (k,);
+        ``wheel_centre`` (2,) mm; ``wheel_displacement`` (mm).
+    """
+    tri = np.asarray(case["triangles"].values, dtype=np.int64)
+    x = np.asarray(case["particle_x"].isel(snapshot=index).values, dtype=float)
+    frag = np.asarray(case["fragment_id"].isel(snapshot=index).values, dtype=np.int64)
+    p = x[tri]  # (m, 3, 2)
+    cross = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (
+        p[:, 2, 0] - p[:, 0, 0]
+    ) * (p[:, 1, 1] - p[:, 0, 1])
+    area = 0.5 * np.abs(cross)
+    tri_c = p.mean(axis=1)
+    ids, inverse = np.unique(frag, return_inverse=True)
+    a = np.bincount(inverse, weights=area, minlength=ids.size)
+    n = np.bincount(inverse, minlength=ids.size)
+    # area weights; a fragment of zero area (degenerate) falls back to equal weights
+    w = np.where(a[inverse] > 0, area, 1.0)
+    wsum = np.bincount(inverse, weights=w, minlength=ids.size)
+    cx = np.bincount(inverse, weights=w * tri_c[:, 0], minlength=ids.size) / wsum
+    cy = np.bincount(inverse, weights=w * tri_c[:, 1], minlength=ids.size) / wsum
+    return {
+        "id": ids,
+        "centroid": np.stack([cx, cy], axis=1),
+        "area": a,
+        "n_triangles": n,
+        "wheel_centre": np.asarray(case["snapshot_wheel_centre"].isel(snapshot=index).values),
+        "wheel_displacement": float(case["snapshot_wheel_displacement"].isel(snapshot=index)),
+    }
+
+
+def has_snapshots(case: xr.Dataset) -> bool:
+    """Whether a run file carries the snapshot variables (at least one snapshot)."""
+    need = ("triangles", "particle_x", "fragment_id", "snapshot_wheel_centre")
+    return all(v in case.variables for v in need) and case.sizes.get("snapshot", 0) > 0
+
+
+def fraction_ahead(case: xr.Dataset, index: int = -1) -> dict[str, float]:
+    """Share of fragments ahead of the wheel contact point (x > wheel-centre x) at a snapshot.
+
+    Returns ``{"count": share of fragments, "area": share of fragment area,
+    "wheel_displacement": mm}``, NaN when the file has no snapshots.
+    """
+    if not has_snapshots(case):
+        return {"count": np.nan, "area": np.nan, "wheel_displacement": np.nan}
+    f = snapshot_fragments(case, index)
+    ahead = f["centroid"][:, 0] > f["wheel_centre"][0]
+    total = f["area"].sum()
+    return {
+        "count": float(ahead.mean()) if ahead.size else np.nan,
+        "area": float(f["area"][ahead].sum() / total) if total > 0 else np.nan,
+        "wheel_displacement": f["wheel_displacement"],
+    }
+
+
+# --- the study dataset ---------------------------------------------------------------------------
+
+
+def displacement_grid(grid_step_mm: float = 0.5, travel_mm: float = 110.0) -> np.ndarray:
+    """Common wheel-displacement grid 0, step, ..., travel (mm)."""
+    if grid_step_mm <= 0 or travel_mm <= 0:
+        raise ValueError("grid_step_mm and travel_mm must be > 0")
+    n = int(np.floor(travel_mm / grid_step_mm + 1e-9))
+    return np.round(np.arange(n + 1) * grid_step_mm, 12)
+
+
+def _case_histories(case: xr.Dataset, grid: np.ndarray, name: str) -> dict[str, np.ndarray]:
+    if "mu" not in case or "wheel_displacement" not in case.variables:
+        raise ValueError(f"{name}: run file lacks 'mu' or 'wheel_displacement'")
+    order = np.argsort(np.asarray(case["time"].values), kind="stable") if "time" in case else None
+    x = np.asarray(case["wheel_displacement"].values, dtype=float)
+    if order is not None:
+        x = x[order]
+    keep = _monotone_indices(x)
+    xk = x[keep]
+    out = {}
+    for var in HISTORY_VARIABLES:
+        if var in case:
+            y = np.asarray(case[var].values, dtype=float)
+        elif var == "mu_per_fragment" and "n_fragments" in case:
+            y = np.asarray(case["mu"].values, dtype=float) / np.asarray(
+                case["n_fragments"].values, dtype=float
+            )
+        else:
+            out[var] = np.full(grid.shape, np.nan)
+            continue
+        if order is not None:
+            y = y[order]
+        out[var] = _interp(grid, xk, y[keep], step=var in STEP_VARIABLES)
+    out["_reached"] = float(xk[-1]) if xk.size else np.nan
+    return out
+
+
+def study_dataset(
+    paths: Iterable[str | Path],
+    study: str,
+    grid_step_mm: float = 0.5,
+    travel_mm: float = 110.0,
+    config_hash: str = "unknown",
+    case_info: Mapping[str, Mapping] | None = None,
+) -> xr.Dataset:
+    """Stack the run files of one study on a common wheel-displacement grid.
+
+    Parameters
+    ----------
+    paths : list of path
+        Per-case run files (``docs/run_output.md``) of this study, in the order wanted
+        along ``case`` (config order).
+    study : str
+        ``size``, ``shape`` or ``number``; every file's ``study`` attribute must match.
+    grid_step_mm : float
+        Grid spacing of ``wheel_displacement`` (mm).
+    travel_mm : float
+        End of the grid (mm), the configured wheel travel.
+    config_hash : str
+        Hash of the configuration that produced the runs (:func:`hash_config`).
+    case_info : mapping, optional
+        ``{case name: {"major_mm", "minor_mm", "particle_count"}}`` (:func:`case_info`);
+        stored as per-case coordinates when given.
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimensions ``case`` and ``wheel_displacement`` (mm). Coordinates ``label``,
+        ``operation`` (and the ``case_info`` entries); histories of
+        :data:`HISTORY_VARIABLES` (NaN beyond the end of an unfinished run) and
+        ``mu_normalised`` = mu / ``n_fragments_total`` (the paper's normalisation by the
+        case's final fragment count; the run file's ``mu_per_fragment`` divides by the
+        instantaneous count instead); per-case
+        ``reached_mm``, ``complete``, the run attributes (:data:`CASE_ATTRIBUTES`),
+        per-case provenance ``run_<name>`` and the snapshot reductions ``final_fraction_ahead``
+        (share of fragments ahead of the wheel contact point at the last snapshot) and
+        ``final_area_fraction_ahead``. Global attributes give the provenance of this dataset.
+    """
+    paths = [Path(p) for p in paths]
+    if not paths:
+        raise ValueError(f"study {study!r}: no run files given")
+    grid = displacement_grid(grid_step_mm, travel_mm)
+    names, labels, operations, sources = [], [], [], []
+    hist: dict[str, list[np.ndarray]] = {v: [] for v in HISTORY_VARIABLES}
+    scalars: dict[str, list] = {k: [] for k in CASE_ATTRIBUTES}
+    prov: dict[str, list[str]] = {k: [] for k in CASE_PROVENANCE}
+    reached, ahead, ahead_area, ahead_at = [], [], [], []
+    for path in paths:
+        case = read_case(path)
+        a = case.attrs
+        name = str(a.get("case", path.stem))
+        if str(a.get("study")) != study:
+            raise ValueError(f"{path}: study {a.get('study')!r} is not {study!r}")
+        if name in names:
+            raise ValueError(f"{path}: case {name!r} given twice")
+        h = _case_histories(case, grid, name)
+        for v in HISTORY_VARIABLES:
+            hist[v].append(h[v])
+        reached.append(h["_reached"])
+        names.append(name)
+        labels.append(str(a.get("label", "")))
+        operations.append(str(a.get("operation", "")))
+        sources.append(path.name)
+        for k in CASE_ATTRIBUTES:
+            scalars[k].append(float(a[k]) if k in a else np.nan)
+        for k in CASE_PROVENANCE:
+            prov[k].append(str(a.get(k, "unknown")))
+        fa = fraction_ahead(case)
+        ahead.append(fa["count"])
+        ahead_area.append(fa["area"])
+        ahead_at.append(fa["wheel_displacement"])
+
+    dims = ("case", "wheel_displacement")
+    data_vars = {
+        v: (dims, np.vstack(hist[v]), {"units": u, "long_name": ln})
+        for v, (u, ln) in HISTORY_VARIABLES.items()
+    }
+    n_total = np.nanmax(np.where(np.isfinite(data_vars["n_fragments"][1]),
+                                 data_vars["n_fragments"][1], -np.inf), axis=1)
+    n_total = np.where(np.isfinite(n_total) & (n_total > 0), n_total, np.nan)
+    data_vars["n_fragments_total"] = (
+        "case", n_total, {"units": "1", "long_name": "number of fragments at the end of the run "
+                                                     "(largest count reached)"},
+    )
+    data_vars[NORMALISED_VARIABLE] = (
+        dims, data_vars["mu"][1] / n_total[:, None],
+        {"units": "1", "long_name": "normalised adhesion enhancement, mu / n_fragments_total "
+                                    "(the paper's normalisation)"},
+    )
+    for k, (u, ln) in CASE_ATTRIBUTES.items():
+        data_vars[k] = ("case", np.asarray(scalars[k], dtype=float), {"units": u, "long_name": ln})
+    for k in CASE_PROVENANCE:
+        data_vars[f"run_{k}"] = (
+            "case", np.asarray(prov[k], dtype=object), {"long_name": f"{k} of the run"}
+        )
+    data_vars["source_file"] = (
+        "case", np.asarray(sources, dtype=object), {"long_name": "run file the case was read from"}
+    )
+    reached_arr = np.asarray(reached, dtype=float)
+    data_vars["reached_mm"] = (
+        "case", reached_arr, {"units": "mm", "long_name": "largest wheel displacement in the run"}
+    )
+    data_vars["complete"] = (
+        "case",
+        (reached_arr >= travel_mm - COMPLETE_TOLERANCE_MM).astype(np.int8),
+        {"units": "1", "long_name": f"1 if the run reached {travel_mm:g} mm of travel "
+                                    f"(within {COMPLETE_TOLERANCE_MM:g} mm)"},
+    )
+    data_vars["final_fraction_ahead"] = (
+        "case", np.asarray(ahead, dtype=float),
+        {"units": "1", "long_name": "share of fragments ahead of the wheel contact point "
+                                    "(centroid x > wheel-centre x) at the last snapshot"},
+    )
+    data_vars["final_area_fraction_ahead"] = (
+        "case", np.asarray(ahead_area, dtype=float),
+        {"units": "1", "long_name": "share of fragment area ahead of the wheel contact point "
+                                    "at the last snapshot"},
+    )
+    data_vars["final_snapshot_displacement"] = (
+        "case", np.asarray(ahead_at, dtype=float),
+        {"units": "mm", "long_name": "wheel displacement at the last snapshot"},
+    )
+    coords = {
+        "case": ("case", np.asarray(names, dtype=object), {"long_name": "case name"}),
+        "wheel_displacement": (
+            "wheel_displacement", grid,
+            {"units": "mm", "long_name": "wheel-centre x travel since the start of rolling"},
+        ),
+        "label": ("case", np.asarray(labels, dtype=object), {"long_name": "case label"}),
+        "operation": (
+            "case", np.asarray(operations, dtype=object), {"long_name": "traction or braking"}
+        ),
+    }
+    if case_info is not None:
+        info_units = {"major_mm": ("mm", "full major axis of the particle(s)"),
+                      "minor_mm": ("mm", "full minor axis of the particle(s)"),
+                      "particle_count": ("1", "number of particles")}
+        for k, (u, ln) in info_units.items():
+            vals = [float(case_info.get(n, {}).get(k, np.nan)) for n in names]
+            coords[k] = ("case", np.asarray(vals), {"units": u, "long_name": ln})
+    ds = xr.Dataset(data_vars, coords=coords)
+    ds.attrs.update({
+        "title": f"sandrepro study dataset: {study}",
+        "study": study,
+        "sandrepro_version": __version__,
+        "git_commit": git_commit(),
+        "config_hash": str(config_hash),
+        "grid_step_mm": float(grid_step_mm),
+        "travel_mm": float(travel_mm),
+        "source_files": json.dumps(sources),
+        "case_provenance": json.dumps(
+            {n: {k: prov[k][i] for k in CASE_PROVENANCE} for i, n in enumerate(names)},
+            sort_keys=True,
+        ),
+        "history_interpolation": "linear in wheel displacement (n_fragments: last value reached);"
+                                 " NaN beyond the end of a run",
+    })
+    return ds
+
+
+def select_operation(ds: xr.Dataset, operation: str) -> xr.Dataset:
+    """Cases of one operation (``traction`` or ``braking``); may have zero cases."""
+    mask = np.asarray(ds["operation"].values == operation)
+    return ds.isel(case=np.flatnonzero(mask))
+
+
+def write_dataset(ds: xr.Dataset, path: str | Path) -> Path:
+    """Write ``ds`` as netCDF-4 under a temporary name in the same folder, then rename.
+
+    Float variables are zlib-compressed (through xarray's ``encoding``).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    encoding = {
+        v: {"zlib": True, "complevel": 4}
+        for v in ds.data_vars
+        if np.issubdtype(ds[v].dtype, np.floating)
+    }
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".nc", dir=path.parent)
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; a dataset is for reading
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def read_dataset(path: str | Path) -> xr.Dataset:
+    """Load a study dataset written by :func:`write_dataset` fully into memory."""
+    with xr.open_dataset(path) as ds:
+        return ds.load()

@@ -1,0 +1,31 @@
+"""Fig. 10: fracture of the four particles of Case 2 under braking ("Case 2-2")."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from . import paper_style, save
+from .snapshots import snapshot_panels
+
+#: Height over width of each snapshot view (-).
+PANEL_ASPECT = 0.22
+
+
+def draw(case, outputs: list[str | Path], wheel_radius: float = 500.0) -> None:
+    """Draw Fig. 10 from the run file of ``number_case2_braking``.
+
+    Parameters
+    ----------
+    case : xarray.Dataset or None
+        Run file with snapshots.
+    outputs : list of path
+        Files to write (``.png``, ``.pdf``).
+    wheel_radius : float
+        Wheel radius R (mm).
+    """
+    with paper_style() as plt:
+        fig, axes = plt.subplots(3, 1, figsize=(7.2, 5.4), layout="constrained")
+        snapshot_panels(list(axes), case, ["(a)", "(b)", "(c)"], wheel_radius, PANEL_ASPECT)
+        fig.suptitle("Fracture of Case 2 under braking (Case 2-2)")
+        save(fig, outputs)
+        plt.close(fig)

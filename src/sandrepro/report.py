@@ -1,0 +1,363 @@
+"""The reproduction report: ``report/reproduction.md`` and an HTML version.
+
+The text frame is ``report/template.md`` with ``{{placeholder}}`` fields; every field is filled
+from data: the claims (:mod:`sandrepro.claims`), the study datasets (run diagnostics), the mesh
+summaries (``results/meshes/**/*.json``) and the figure files (embedded by relative path). No
+number of ours is typed anywhere. The HTML uses the ``markdown`` package when it is installed,
+else a small converter here (headings, paragraphs, lists, pipe tables, images).
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+import re
+import tempfile
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+
+DEFAULT_TEMPLATE = Path(__file__).resolve().parents[2] / "report" / "template.md"
+
+#: Figure titles and captions (text only; the numbers are in the figures).
+FIGURE_CAPTIONS = {
+    "fig01": "Fig. 1. The model drawn from the configured geometry and the particle mesh.",
+    "fig02": "Fig. 2. The cohesive law as our code computes it: traction-separation curves, "
+             "quadratic initiation envelope, Benzeggagh-Kenane mixed-mode energy.",
+    "fig03": "Fig. 3. Particle meshes with our CPE3 counts and the paper's Table 3 counts.",
+    "fig04": "Fig. 4. Fracture of a single particle: (a)-(c) traction, (d)-(f) braking.",
+    "fig05": "Fig. 5. Size effect under traction: (a) adhesion enhancement, (b) normalised by "
+             "the final fragment count.",
+    "fig06": "Fig. 6. Size effect under braking: (a) adhesion enhancement, (b) normalised.",
+    "fig07": "Fig. 7. Shape effect under traction: (a) adhesion enhancement, (b) normalised.",
+    "fig08": "Fig. 8. Shape effect under braking: (a) adhesion enhancement, (b) normalised.",
+    "fig10": "Fig. 10. Fracture of Case 2 under braking (Case 2-2).",
+    "fig11": "Fig. 11. Number effect: (a) traction, (b) braking; (c), (d) normalised.",
+    "fig12": "Fig. 12. Fragments at the end of travel relative to the wheel contact point: left "
+             "behind under traction, pushed ahead under braking.",
+}
+
+VERDICT_MARK = {"reproduced": "**reproduced**", "not reproduced": "**not reproduced**",
+                "not evaluated": "*not evaluated*"}
+
+
+# --- small formatting helpers --------------------------------------------------------------------
+
+
+def _g(v, digits: int = 3) -> str:
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return "n/a"
+    return f"{v:.{digits}g}" if np.isfinite(v) else "n/a"
+
+
+def _cell(text) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def md_table(header: list[str], rows: Iterable[Iterable]) -> str:
+    """A markdown pipe table."""
+    lines = ["| " + " | ".join(_cell(h) for h in header) + " |",
+             "| " + " | ".join("---" for _ in header) + " |"]
+    lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+# --- sections ------------------------------------------------------------------------------------
+
+
+def verdict_summary(claims: list[dict]) -> str:
+    """One line counting the verdicts."""
+    counts = {v: sum(c["verdict"] == v for c in claims) for v in VERDICT_MARK}
+    return (f"**Summary:** of {len(claims)} claims, {counts['reproduced']} reproduced, "
+            f"{counts['not reproduced']} not reproduced, {counts['not evaluated']} not evaluated.")
+
+
+def claims_table(claims: list[dict]) -> str:
+    """Claim, what the paper reports, what we get (with numbers), verdict."""
+    rows = [(c["id"], c["claim"], c["paper"], c["ours"], VERDICT_MARK.get(c["verdict"],
+             c["verdict"])) for c in claims]
+    return md_table(["#", "claim", "paper", "ours", "verdict"], rows)
+
+
+def thresholds_table(thresholds: Mapping[str, float]) -> str:
+    """The claim thresholds in force (:func:`sandrepro.claims.thresholds`)."""
+    return md_table(["threshold", "value"], [(f"`{k}`", _g(v, 4)) for k, v in thresholds.items()])
+
+
+def _max(ds, var: str, i: int, absolute: bool = False) -> float:
+    if var not in ds:
+        return float("nan")
+    v = np.asarray(ds[var].values[i], dtype=float)
+    if absolute:
+        v = np.abs(v)
+    return float(np.nanmax(v)) if np.isfinite(v).any() else float("nan")
+
+
+def _last(ds, var: str, i: int) -> float:
+    if var not in ds:
+        return float("nan")
+    v = np.asarray(ds[var].values[i], dtype=float)
+    ok = np.flatnonzero(np.isfinite(v))
+    return float(v[ok[-1]]) if ok.size else float("nan")
+
+
+def diagnostics_rows(datasets: Mapping) -> list[tuple]:
+    """Per case: study, case, max |energy error|, max KE/IE, max penetration (mm),
+    travel reached (mm), final fragments, final deleted share, wall time (s)."""
+    rows = []
+    for study in sorted(datasets):
+        ds = datasets[study]
+        if ds is None:
+            continue
+        for i, name in enumerate(map(str, ds["case"].values)):
+            rows.append((
+                study, name,
+                _g(_max(ds, "energy_balance_error", i, absolute=True)),
+                _g(_max(ds, "kinetic_to_internal", i)),
+                _g(_max(ds, "max_penetration", i)),
+                _g(float(ds["reached_mm"].values[i]) if "reached_mm" in ds else float("nan"), 4),
+                _g(float(ds["n_fragments_total"].values[i])
+                   if "n_fragments_total" in ds else float("nan"), 4),
+                _g(_last(ds, "fraction_deleted", i)),
+                _g(float(ds["wall_time_s"].values[i]) if "wall_time_s" in ds else float("nan")),
+            ))
+    return rows
+
+
+def diagnostics_table(datasets: Mapping) -> str:
+    rows = diagnostics_rows(datasets)
+    if not rows:
+        return "No run datasets."
+    return md_table(["study", "case", "max energy error (-)", "max KE/IE (-)",
+                     "max penetration (mm)", "travel reached (mm)", "fragments (end)",
+                     "deleted share (end)", "wall time (s)"], rows)
+
+
+def mesh_tables(summary_paths: Iterable[str | Path]) -> str:
+    """One table per folder of mesh summaries (particles, cases, rail), keys as columns."""
+    groups: dict[str, list[dict]] = {}
+    for p in sorted(map(Path, summary_paths)):
+        data = json.loads(p.read_text())
+        if isinstance(data, dict):
+            groups.setdefault(p.parent.name, []).append({"name": p.stem, **data})
+    if not groups:
+        return "No mesh summaries given."
+    out = []
+    for group, items in groups.items():
+        keys: list[str] = []
+        for it in items:
+            keys += [k for k in it if k not in keys and not isinstance(it[k], (dict, list))]
+        has_paper = "paper_n_triangles" in keys and "n_triangles" in keys
+        header = keys + (["deviation from paper"] if has_paper else [])
+        rows = []
+        for it in items:
+            row = [_fmt_value(it.get(k, "")) for k in keys]
+            if has_paper:
+                ours, paper = it.get("n_triangles"), it.get("paper_n_triangles")
+                row.append(f"{100 * (ours / paper - 1):+.1f} %" if ours and paper else "")
+            rows.append(row)
+        out.append(f"**{group}**\n\n" + md_table(header, rows))
+    return "\n\n".join(out)
+
+
+def _fmt_value(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return _g(v, 4)
+    return str(v)
+
+
+def figures_section(figures: Mapping[str, str | Path], report_dir: str | Path) -> str:
+    """Each figure as a markdown image (path relative to the report) with its caption."""
+    parts = []
+    for name in sorted(figures):
+        path = Path(figures[name])
+        rel = os.path.relpath(path, Path(report_dir)).replace(os.sep, "/")
+        caption = FIGURE_CAPTIONS.get(name, name)
+        parts.append(f"![{name}]({rel})\n\n{caption}")
+    return "\n\n".join(parts) if parts else "No figures given."
+
+
+def provenance_section(datasets: Mapping, extra: Mapping | None = None) -> str:
+    """Versions, commits and config hashes of the report and of each study dataset."""
+    from .datasets import git_commit
+
+    rows = [("report", __version__, git_commit(), (extra or {}).get("config_hash", "unknown"))]
+    for study in sorted(datasets):
+        ds = datasets[study]
+        if ds is None:
+            continue
+        a = ds.attrs
+        rows.append((f"dataset {study}", a.get("sandrepro_version", "?"),
+                     a.get("git_commit", "?"), a.get("config_hash", "?")))
+        runs = sorted({(str(v), str(c), str(h)) for v, c, h in zip(
+            ds["run_sandrepro_version"].values, ds["run_git_commit"].values,
+            ds["run_config_hash"].values)}) if "run_git_commit" in ds else []
+        for v, c, h in runs:
+            rows.append((f"runs of {study}", v, c, h))
+    return md_table(["what", "sandrepro", "git commit", "config hash"], rows)
+
+
+# --- template and HTML ---------------------------------------------------------------------------
+
+_FIELD = re.compile(r"\{\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}\}")
+
+
+def render(template: str, values: Mapping[str, str]) -> str:
+    """Fill ``{{name}}`` fields; KeyError naming any field without a value."""
+    missing = sorted({m.group(1) for m in _FIELD.finditer(template)} - set(values))
+    if missing:
+        raise KeyError(f"report template fields without a value: {', '.join(missing)}")
+    return _FIELD.sub(lambda m: str(values[m.group(1)]), template)
+
+
+def _inline(text: str) -> str:
+    t = html.escape(text, quote=False)
+    t = re.sub(r"`([^`]+)`", r"<code>\1</code>", t)
+    t = re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", t)
+    t = re.sub(r"(?<![*\w])\*([^*]+)\*(?!\w)", r"<em>\1</em>", t)
+    return t.replace("\\|", "|")
+
+
+def _split_row(line: str) -> list[str]:
+    cells = re.split(r"(?<!\\)\|", line.strip().strip("|"))
+    return [c.strip() for c in cells]
+
+
+def markdown_to_html(text: str, title: str = "sandrepro reproduction report") -> str:
+    """HTML page of the report's markdown (``markdown`` package if installed)."""
+    try:
+        import markdown
+
+        body = markdown.markdown(text, extensions=["tables"])
+    except ImportError:
+        body = _simple_markdown(text)
+    style = ("body{font-family:sans-serif;max-width:70em;margin:2em auto;line-height:1.4}"
+             "table{border-collapse:collapse;font-size:0.9em}td,th{border:1px solid #bbb;"
+             "padding:0.2em 0.5em;vertical-align:top}img{max-width:100%}")
+    return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{html.escape(title)}"
+            f"</title><style>{style}</style></head>\n<body>\n{body}\n</body></html>\n")
+
+
+def _simple_markdown(text: str) -> str:
+    out, para, lines = [], [], text.splitlines()
+
+    def flush():
+        if para:
+            out.append("<p>" + _inline(" ".join(para)) + "</p>")
+            para.clear()
+
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        img = re.fullmatch(r"!\[([^\]]*)\]\(([^)]+)\)", line.strip())
+        head = re.match(r"(#{1,6})\s+(.*)", line)
+        if not line.strip():
+            flush()
+        elif head:
+            flush()
+            n = len(head.group(1))
+            out.append(f"<h{n}>{_inline(head.group(2))}</h{n}>")
+        elif img:
+            flush()
+            out.append(f'<figure><img src="{html.escape(img.group(2))}" '
+                       f'alt="{html.escape(img.group(1))}"></figure>')
+        elif line.lstrip().startswith("|") and i + 1 < len(lines) and re.fullmatch(
+                r"\s*\|[\s:|-]+\|\s*", lines[i + 1]):
+            flush()
+            header = _split_row(line)
+            rows = []
+            i += 2
+            while i < len(lines) and lines[i].lstrip().startswith("|"):
+                rows.append(_split_row(lines[i]))
+                i += 1
+            cells = "".join(f"<th>{_inline(h)}</th>" for h in header)
+            body = "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>"
+                           for r in rows)
+            out.append(f"<table><thead><tr>{cells}</tr></thead><tbody>{body}</tbody></table>")
+            continue
+        elif re.match(r"\s*[-*]\s+", line):
+            flush()
+            items = []
+            while i < len(lines) and re.match(r"\s*[-*]\s+", lines[i]):
+                items.append(re.sub(r"\s*[-*]\s+", "", lines[i], count=1))
+                i += 1
+            out.append("<ul>" + "".join(f"<li>{_inline(t)}</li>" for t in items) + "</ul>")
+            continue
+        else:
+            para.append(line.strip())
+        i += 1
+    flush()
+    return "\n".join(out)
+
+
+def _write_text(text: str, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def build_report(
+    datasets: Mapping,
+    claims: list[dict],
+    figures: Mapping[str, str | Path],
+    out_md: str | Path,
+    out_html: str | Path | None = None,
+    mesh_summaries: Iterable[str | Path] = (),
+    template: str | Path | None = None,
+    thresholds: Mapping[str, float] | None = None,
+    config_hash: str = "unknown",
+) -> str:
+    """Write the markdown report (and its HTML) and return the markdown text.
+
+    Parameters
+    ----------
+    datasets : mapping
+        ``{study: xarray.Dataset}`` (:func:`sandrepro.datasets.study_dataset`).
+    claims : list of dict
+        :func:`sandrepro.claims.evaluate_claims` results (or the same read from JSON).
+    figures : mapping
+        ``{"fig05": path, ...}``; each is embedded by its path relative to ``out_md``.
+    out_md, out_html : path
+        Report files.
+    mesh_summaries : list of path
+        Mesh summary JSON files (``results/meshes/**/*.json``).
+    template : path, optional
+        Template with ``{{field}}`` placeholders (default ``report/template.md``).
+    thresholds : mapping, optional
+        Claim thresholds in force (default :func:`sandrepro.claims.thresholds`).
+    config_hash : str
+        Hash of the config the report was built under.
+    """
+    from .claims import thresholds as default_thresholds
+
+    out_md = Path(out_md)
+    text = Path(template or DEFAULT_TEMPLATE).read_text(encoding="utf-8")
+    values = {
+        "verdict_summary": verdict_summary(claims),
+        "claims_table": claims_table(claims),
+        "thresholds_table": thresholds_table(thresholds or default_thresholds()),
+        "figures": figures_section(figures, out_md.parent),
+        "diagnostics_table": diagnostics_table(datasets),
+        "mesh_tables": mesh_tables(mesh_summaries),
+        "provenance": provenance_section(datasets, {"config_hash": config_hash}),
+    }
+    md = render(text, values)
+    _write_text(md, out_md)
+    if out_html is not None:
+        _write_text(markdown_to_html(md), Path(out_html))
+    return md

@@ -1,0 +1,17 @@
+"""Rule claims: the paper's nine claims evaluated on the study datasets (JSON)."""
+
+from sandrepro.claims import evaluate_claims
+from sandrepro.datasets import read_dataset
+from sandrepro.workflow_io import rule_log, write_json
+
+snakemake = snakemake  # noqa: F821  (injected by Snakemake)
+
+with rule_log(snakemake.log[0]):
+    datasets = {}
+    for path in snakemake.input.datasets:
+        ds = read_dataset(path)
+        datasets[ds.attrs["study"]] = ds
+    claims = evaluate_claims(datasets)
+    write_json(claims, snakemake.output.claims)
+    for c in claims:
+        print(f"claim {c['id']}: {c['verdict']}: {c['ours']}")

@@ -1,0 +1,29 @@
+"""Rule report: report/reproduction.md and .html with the claims table and diagnostics."""
+
+import json
+
+from sandrepro.datasets import read_dataset
+from sandrepro.report import build_report
+from sandrepro.workflow_io import rule_log
+
+snakemake = snakemake  # noqa: F821  (injected by Snakemake)
+
+with rule_log(snakemake.log[0]):
+    datasets = {}
+    for path in snakemake.input.datasets:
+        ds = read_dataset(path)
+        datasets[ds.attrs["study"]] = ds
+    with open(snakemake.input.claims) as f:
+        claims = json.load(f)
+    figures = dict(zip(snakemake.params.figure_names, snakemake.input.figures))
+    build_report(
+        datasets,
+        claims,
+        figures,
+        snakemake.output.md,
+        snakemake.output.html,
+        mesh_summaries=list(snakemake.input.mesh_summaries),
+        template=snakemake.input.template,
+        config_hash=snakemake.params.config_hash,
+    )
+    print(f"wrote {snakemake.output.md} and {snakemake.output.html}")
