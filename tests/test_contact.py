@@ -1,0 +1,848 @@
+"""Penalty contact: wheel-node and node-to-segment kernels, friction, broad phase.
+
+Units: mm, N, MPa, t, s.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sandrepro import contact as C
+from sandrepro.cohesive_insertion import insert_cohesive
+
+ON, MU = C.default_class_tables(0.5)
+
+
+# ----------------------------------------------------------------------- helpers
+def wheel_call(x, v, nodes, centre, radius, wv, omega, k, kt, mu, slip, dt):
+    n = x.shape[0]
+    force = np.zeros((n, 2))
+    wf = np.zeros(3)
+    pen, n_act, *energies = C.wheel_contact_forces(
+        x,
+        v,
+        np.asarray(nodes, np.int64),
+        np.asarray(centre, float),
+        float(radius),
+        np.asarray(wv, float),
+        float(omega),
+        k,
+        kt,
+        mu,
+        slip,
+        float(dt),
+        force,
+        wf,
+    )
+    wheel_call.energies = energies
+    return force, wf, pen, n_act
+
+
+class Scene:
+    """Flat arrays of a node-to-segment problem, with build and force calls."""
+
+    def __init__(
+        self,
+        x,
+        seg: C.Segments,
+        node_class,
+        active=None,
+        group=None,
+        k=1.0e5,
+        kt=1.0e4,
+        capture=0.02,
+        ext_tol=0.005,
+        skin=0.01,
+        contact_on=ON,
+        mu_matrix=MU,
+    ):
+        self.x = np.ascontiguousarray(x, dtype=np.float64)
+        n = self.x.shape[0]
+        self.seg = seg
+        self.active = np.ones(seg.n, np.bool_) if active is None else np.asarray(active, np.bool_)
+        self.node_class = np.asarray(node_class, np.int64)
+        self.group = np.arange(n, dtype=np.int64) if group is None else np.asarray(group, np.int64)
+        self.k = np.full(n, float(k))
+        self.kt = np.full(n, float(kt))
+        self.capture, self.ext_tol, self.skin = capture, ext_tol, skin
+        self.contact_on = contact_on
+        self.mu_matrix = mu_matrix
+        self.work = C.allocate_pair_work(n, seg.n)
+        self.slip = np.zeros((n, 2))
+
+    @property
+    def radius(self):
+        return C.search_radius(self.capture, self.ext_tol, self.skin)
+
+    def build(self, cell_size=0.0):
+        return C.build_pairs_grow(
+            self.x,
+            self.seg,
+            self.active,
+            self.node_class,
+            self.contact_on,
+            self.group,
+            self.radius,
+            self.work,
+            cell_size,
+        )
+
+    def forces(self, v=None, dt=1e-8):
+        v = np.zeros_like(self.x) if v is None else v
+        w = self.work
+        force = np.zeros_like(self.x)
+        pen, n_act, *self.energies = C.segment_contact_forces(
+            self.x,
+            v,
+            self.seg.nodes,
+            self.active,
+            self.seg.excl,
+            self.seg.cls,
+            self.node_class,
+            self.mu_matrix,
+            self.k,
+            self.kt,
+            self.capture,
+            self.ext_tol,
+            float(dt),
+            w.seg_list,
+            w.seg_geom,
+            w.node_normal,
+            w.slave_nodes,
+            w.pair_ptr,
+            w.pair_seg,
+            w.meta,
+            self.slip,
+            force,
+        )
+        return force, pen, n_act
+
+    def pair_set(self):
+        w = self.work
+        out = set()
+        for kk in range(w.n_slaves):
+            i = int(w.slave_nodes[kk])
+            for q in range(w.pair_ptr[kk], w.pair_ptr[kk + 1]):
+                out.add((i, int(w.pair_seg[q])))
+        return out
+
+
+def brute_force_pairs(x, seg: C.Segments, active, node_class, contact_on, group, radius):
+    """Reference: every (slave node, active segment) pair within ``radius``, by a double loop.
+
+    A numpy prefilter (generous margin) limits the exact test, done with the same
+    distance function as the kernel, to the near pairs.
+    """
+    ids = np.flatnonzero(active)
+    sn = seg.nodes[ids]
+    slaves = np.unique(sn)
+    a, b = x[sn[:, 0]], x[sn[:, 1]]
+    t = b - a
+    out = set()
+    for i in slaves:
+        d = x[i] - a
+        u = np.clip(np.einsum("ij,ij->i", d, t) / np.einsum("ij,ij->i", t, t), 0, 1)
+        near = np.flatnonzero(np.linalg.norm(d - u[:, None] * t, axis=1) <= radius + 1e-9)
+        for m in near:
+            s = ids[m]
+            if not C.within_distance(
+                x[i, 0], x[i, 1], a[m, 0], a[m, 1], b[m, 0], b[m, 1], radius * radius
+            ):
+                continue
+            if not contact_on[node_class[i], seg.cls[s]]:
+                continue
+            if any(j >= 0 and group[j] == group[i] for j in seg.excl[s]):
+                continue
+            out.add((int(i), int(s)))
+    return out
+
+
+def ring(center, radius, n, rng=None, noise=0.0):
+    """Counter-clockwise polygon vertices (solid inside, on the left of every edge)."""
+    th = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    if rng is not None:
+        th = th + rng.uniform(-0.3, 0.3, n) * (2 * np.pi / n)
+    r = radius * (1.0 + (rng.uniform(-noise, noise, n) if rng is not None else 0.0))
+    return np.stack([center[0] + r * np.cos(th), center[1] + r * np.sin(th)], 1)
+
+
+def polygons_scene(centres, radius, spacing, rng, noise=0.0, rail=None):
+    """Closed polygons (class 1) and an optional rail line (class 0) as one Segments set."""
+    xs, parts, cls = [], [], []
+    off = 0
+    for c in centres:
+        n = max(8, int(round(2 * np.pi * radius / spacing)))
+        p = ring(c, radius, n, rng, noise)
+        e = np.stack([np.arange(n), (np.arange(n) + 1) % n], 1) + off
+        parts.append(
+            C.Segments(
+                e,
+                np.concatenate([e, -np.ones((n, 1), np.int64)], 1),
+                np.ones(n, np.int64),
+                -np.ones(n, np.int64),
+            )
+        )
+        xs.append(p)
+        cls.append(np.ones(n, np.int64))
+        off += n
+    if rail is not None:
+        x0, x1 = rail
+        n = int(round((x1 - x0) / spacing)) + 1
+        p = np.stack([np.linspace(x1, x0, n), np.zeros(n)], 1)  # right to left: rail below
+        e = np.stack([np.arange(n - 1), np.arange(1, n)], 1)
+        parts.append(C.rail_segments(e, off))
+        xs.append(p)
+        cls.append(np.zeros(n, np.int64))
+    return np.vstack(xs), C.Segments.concatenate(parts), np.concatenate(cls)
+
+
+def two_node_rail(half_length=1.0):
+    """A fixed rail segment on y = 0 from x = +L to -L (rail below, normal +y)."""
+    return np.array([[half_length, 0.0], [-half_length, 0.0]])
+
+
+def block_on_rail(y_block, width=0.1, half_length=1.0):
+    """Nodes 0, 1: rail segment; nodes 2, 3: bottom face of a block (solid above)."""
+    x = np.vstack([two_node_rail(half_length), [[-0.5 * width, y_block], [0.5 * width, y_block]]])
+    seg = C.Segments.concatenate(
+        [
+            C.rail_segments(np.array([[0, 1]])),
+            C.Segments(np.array([[2, 3]]), np.array([[2, 3, -1]]), np.array([1]), np.array([-1])),
+        ]
+    )
+    return x, seg, np.array([0, 0, 1, 1])
+
+
+def moments(x, f):
+    return np.sum(x[:, 0] * f[:, 1] - x[:, 1] * f[:, 0])
+
+
+# ------------------------------------------------------------------------- wheel
+def test_node_inside_wheel_gets_normal_penalty_force():
+    radius, centre = 500.0, np.array([0.3, 500.0 - 0.004])
+    phi = -0.5 * np.pi + 0.01
+    gap = -0.002
+    x = np.array([centre + (radius + gap) * np.array([np.cos(phi), np.sin(phi)]), [5.0, -1.0]])
+    k = np.array([7.0e4, 7.0e4])
+    f, wf, pen, n_act = wheel_call(
+        x,
+        np.zeros((2, 2)),
+        [0, 1],
+        centre,
+        radius,
+        [0, 0],
+        0.0,
+        k,
+        np.zeros(2),
+        np.zeros(2),
+        np.zeros((2, 2)),
+        1e-8,
+    )
+    n = (x[0] - centre) / np.linalg.norm(x[0] - centre)
+    np.testing.assert_allclose(f[0], 7.0e4 * 0.002 * n, rtol=1e-9, atol=0)
+    assert n_act == 1 and np.all(f[1] == 0.0)
+    assert pen == pytest.approx(0.002, rel=1e-9)
+    # Reaction on the wheel: equal and opposite, and radial so no moment about the centre.
+    np.testing.assert_allclose(wf[:2], -f[0], rtol=1e-15)
+    assert abs(wf[2]) <= 1e-12 * radius * np.linalg.norm(f[0])
+
+
+def test_wheel_reaction_and_moment_balance_a_frictional_contact_exactly():
+    rng = np.random.default_rng(1)
+    radius, centre = 500.0, np.array([2.0, 499.99])
+    phi = -0.5 * np.pi + rng.uniform(-0.02, 0.02, 30)
+    d = radius - rng.uniform(0.0, 0.005, 30)
+    x = centre + d[:, None] * np.stack([np.cos(phi), np.sin(phi)], 1)
+    v = rng.normal(0, 1e3, (30, 2))
+    f, wf, _, n_act = wheel_call(
+        x,
+        v,
+        np.arange(30),
+        centre,
+        radius,
+        [1e4, 0.0],
+        -20.0,
+        np.full(30, 1e5),
+        np.full(30, 1e4),
+        np.full(30, 0.5),
+        rng.normal(0, 10, (30, 2)),
+        1e-8,
+    )
+    assert n_act == 30
+    scale = np.abs(f).sum()
+    np.testing.assert_allclose(wf[:2], -f.sum(0), rtol=0, atol=1e-13 * scale)
+    # Angular momentum about the origin: nodes' moments + wheel force at c + wheel moment = 0.
+    total = moments(x, f) + (centre[0] * wf[1] - centre[1] * wf[0]) + wf[2]
+    assert abs(total) <= 1e-12 * scale * (radius + np.abs(x).max())
+    assert np.any(np.abs(wf[2]) > 1.0)  # friction does make a moment
+
+
+def test_sticking_then_sliding_friction_caps_at_mu_times_normal():
+    """Stick spring k_t until mu f_n, exactly mu f_n while sliding, elastic unloading."""
+    pen = 2.0**-10  # mm, exact in binary
+    radius, centre = 500.0, np.array([0.0, 500.0 - pen])
+    x = np.array([[0.0, 0.0]])  # inside, at the bottom: n = (0, -1), t = (1, 0)
+    k, kt, mu, dt = 1.0e5, 1.0e4, 0.5, 1e-8
+    fn = k * pen
+    slip = np.zeros((1, 2))
+    step_slip = 1e-4  # mm of wheel-surface travel per step, along +x
+    omega = step_slip / (radius * dt)
+    args = (np.array([k]), np.array([kt]), np.array([mu]), slip, dt)
+    hist, energies = [], []
+    for n_step in range(80):
+        om = omega if n_step < 60 else -omega
+        f, wf, _, _ = wheel_call(x, np.zeros((1, 2)), [0], centre, radius, [0, 0], om, *args)
+        hist.append(f[0, 0])
+        energies.append(wheel_call.energies)
+        assert f[0, 1] == pytest.approx(-fn, rel=1e-12)  # pushed out, down
+    hist = np.array(hist)
+    e_pen, e_stick, d_fric = np.array(energies).T
+    np.testing.assert_allclose(e_pen, 0.5 * k * pen**2, rtol=1e-12)
+    np.testing.assert_allclose(e_stick, hist**2 / (2 * kt), rtol=1e-12)
+    # No dissipation while sticking or unloading; mu f_n per unit slip while sliding.
+    assert np.abs(d_fric[:48]).max() < 1e-15 and np.abs(d_fric[60:]).max() < 1e-15
+    np.testing.assert_allclose(d_fric[50:60], mu * fn * step_slip, rtol=1e-9)
+    expect_stick = kt * step_slip * np.arange(1, 49)
+    np.testing.assert_allclose(hist[:48], expect_stick, rtol=1e-9)  # f_t = k_t * slip
+    np.testing.assert_allclose(hist[49:60], mu * fn, rtol=1e-12)  # capped at mu f_n
+    # Reversal: unloads elastically from mu f_n by k_t per unit of reversed slip.
+    np.testing.assert_allclose(hist[60:80], mu * fn - kt * step_slip * np.arange(1, 21), rtol=1e-9)
+
+
+def test_node_leaving_the_wheel_forgets_its_friction_history():
+    slip = np.array([[3.0, 1.0]])
+    wheel_call(
+        np.array([[0.0, -1.0]]),
+        np.zeros((1, 2)),
+        [0],
+        [0.0, 500.0],
+        500.0,
+        [0, 0],
+        0.0,
+        np.ones(1),
+        np.ones(1),
+        np.ones(1),
+        slip,
+        1e-8,
+    )
+    assert np.all(slip == 0.0)
+
+
+# ------------------------------------------------------------- node to segment
+def test_node_to_segment_normal_force_uses_linear_shape_functions():
+    x, seg, cls = block_on_rail(-0.003, width=0.1)
+    x[2] = [0.5, -0.003]  # at xi = 0.25 of the rail segment from +1 to -1
+    x[3] = [0.6, 0.05]
+    s = Scene(x, seg, cls, k=2.0e5, capture=0.02)
+    s.build()
+    f, pen, n_act = s.forces()
+    fn = 2.0e5 * 0.003
+    assert n_act == 1 and pen == pytest.approx(0.003, rel=1e-12)
+    np.testing.assert_allclose(f[2], [0.0, fn], rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(f[0], [0.0, -0.75 * fn], rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(f[1], [0.0, -0.25 * fn], rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_node_to_segment_force_is_distributed_with_balance(seed):
+    """Sum of forces and of moments vanish to 1e-12 relative, with friction and rotation."""
+    rng = np.random.default_rng(seed)
+    theta = rng.uniform(0, 2 * np.pi)
+    rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    x, seg, cls = block_on_rail(0.0, width=0.1, half_length=0.05)
+    # Block nodes anywhere along the rail face, inside the extent or within ext_tol past it.
+    x[2] = [rng.uniform(-0.054, 0.054), -rng.uniform(1e-4, 5e-3)]
+    x[3] = [x[2, 0] + 0.08, rng.uniform(-5e-3, 5e-3)]
+    x = x @ rot.T + rng.uniform(-3, 3, 2)
+    s = Scene(x, seg, cls, capture=0.02, ext_tol=0.005)
+    s.slip[:] = rng.normal(0, 50.0, (4, 2))
+    s.build()
+    f, pen, n_act = s.forces(v=rng.normal(0, 1e4, (4, 2)), dt=1e-8)
+    assert n_act >= 1 and pen > 0
+    scale = np.abs(f).sum()
+    assert np.all(np.abs(f.sum(0)) <= 1e-12 * scale)
+    assert abs(moments(x, f)) <= 1e-12 * scale * np.abs(x).max()
+    # The friction part is really there and capped by mu f_n on the slave.
+    ft = np.linalg.norm(s.slip[2])
+    assert 0 < ft <= 0.5 * 1e5 * pen * (1 + 1e-12)
+
+
+def test_node_past_the_segment_extent_or_too_deep_is_ignored():
+    for past, in_contact in [(0.0049, True), (0.0051, False)]:
+        x, seg, cls = block_on_rail(-0.001)  # rail segment from x = +1 to x = -1
+        x[2, 0] = -1.0 - past  # the block's left node beyond the rail's end
+        x[3, 0] = x[2, 0] + 0.1
+        one_pass = np.array([[False, False], [True, False]])  # block nodes on the rail only
+        s = Scene(x, seg, cls, capture=0.02, ext_tol=0.005, contact_on=one_pass)
+        s.build()
+        f, _, n_act = s.forces()
+        assert (f[2, 1] > 0) == in_contact and f[3, 1] > 0
+        assert n_act == 1 + in_contact
+    x, seg, cls = block_on_rail(-0.0201)  # deeper than capture
+    s = Scene(x, seg, cls, capture=0.02)
+    s.build()
+    assert s.forces()[2] == 0
+    s.x[2:, 1] = -0.0199
+    s.build()
+    assert s.forces()[2] == 2
+
+
+def test_surfaces_that_do_not_face_each_other_do_not_contact():
+    """A block face turned upwards (same side as the rail's normal) is not a contact."""
+    x, seg, cls = block_on_rail(-0.001)
+    x[[2, 3]] = x[[3, 2]]  # reverse the block face: its solid is now below it
+    s = Scene(x, seg, cls, capture=0.02)
+    s.build()
+    f, pen, n_act = s.forces()
+    assert n_act == 0 and np.all(f == 0)
+
+
+def test_nearest_segment_is_chosen_at_a_corner():
+    # Square corner of a particle at the origin, solid in x < 0, y < 0: top face 1 -> 0
+    # (normal +y), right face 2 -> 1 (normal +x). Slave face 3 -> 4 (solid on its right).
+    x = np.array([[-1.0, 0.0], [0.0, 0.0], [0.0, -1.0], [-0.003, -0.01], [-0.003, -0.5]])
+    e = np.array([[2, 1], [1, 0], [3, 4]])
+    seg = C.Segments(
+        e,
+        np.concatenate([e, -np.ones((3, 1), np.int64)], 1),
+        np.ones(3, np.int64),
+        -np.ones(3, np.int64),
+    )
+    s = Scene(x, seg, np.ones(5, np.int64), capture=0.02, k=1e5)
+    s.build()
+    f, pen, n_act = s.forces()
+    # Node 3 is 0.003 behind the right face and 0.01 below the top one: the right face wins.
+    assert n_act == 2 and pen == pytest.approx(0.003, rel=1e-9)
+    np.testing.assert_allclose(f[3], [1e5 * 0.003, 0.0], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(f[4], [1e5 * 0.003, 0.0], rtol=1e-9, atol=1e-9)
+
+
+# ------------------------------------------------------------------ broad phase
+@pytest.mark.parametrize("seed", range(3))
+def test_broad_phase_finds_same_pairs_as_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform([0.0, 0.3], [6.0, 1.2], (12, 2))
+    x, seg, cls = polygons_scene(centres, 0.45, 0.1, rng, noise=0.15, rail=(-0.5, 6.5))
+    n = x.shape[0]
+    assert seg.n > 300
+    active = rng.random(seg.n) < 0.85
+    # Random glue groups and third exclusion nodes exercise the exclusion rule.
+    group = np.arange(n, dtype=np.int64)
+    for i, j in rng.integers(0, n, (n // 5, 2)):
+        group[max(i, j)] = group[min(i, j)]
+    seg.excl[:, 2] = np.where(rng.random(seg.n) < 0.5, rng.integers(0, n, seg.n), -1)
+    on = np.array([[False, True], [True, True]])
+    for cell_size, capture, max_cells in [(0.0, 0.05, None), (0.03, 0.2, None), (0.0, 0.05, 7)]:
+        s = Scene(x, seg, cls, active=active, group=group, capture=capture, contact_on=on)
+        if max_cells is not None:
+            s.work = C.allocate_pair_work(n, seg.n, pairs_per_node=1, max_cells=max_cells)
+        s.build(cell_size)
+        ref = brute_force_pairs(x, seg, active, cls, on, group, s.radius)
+        assert len(ref) > 200
+        assert s.pair_set() == ref
+
+
+def test_broad_phase_reports_overflow_with_the_needed_size():
+    rng = np.random.default_rng(5)
+    x, seg, cls = polygons_scene(rng.uniform(0, 2, (5, 2)), 0.4, 0.1, rng, rail=(0, 2))
+    s = Scene(x, seg, cls)
+    w = C.allocate_pair_work(x.shape[0], seg.n)
+    w.pair_seg = np.zeros(3, np.int64)
+    n = C.build_pairs(
+        x,
+        seg.nodes,
+        s.active,
+        seg.excl,
+        seg.cls,
+        s.node_class,
+        ON,
+        s.group,
+        s.radius,
+        0.0,
+        w.node_mark,
+        w.cell_start,
+        w.cell_fill,
+        w.cell_items,
+        w.seg_list,
+        w.seg_geom,
+        w.slave_nodes,
+        w.pair_ptr,
+        w.pair_seg,
+        w.x_ref,
+        w.meta,
+        w.fmeta,
+    )
+    assert n < -3
+    s.build()
+    assert s.work.n_pairs == -n
+
+
+def test_broad_phase_cost_grows_linearly():
+    """Candidates and distance tests per slave node stay bounded as the nodes grow 10x."""
+    rng = np.random.default_rng(2)
+    stats = []
+    for n_part in (6, 60):
+        length = 1.2 * n_part
+        centres = np.stack(
+            [np.linspace(0.5, length - 0.5, n_part), 0.5 + rng.uniform(-0.1, 0.1, n_part)], 1
+        )
+        x, seg, cls = polygons_scene(centres, 0.5, 0.1, rng, noise=0.05, rail=(0, length))
+        s = Scene(x, seg, cls, capture=0.025, ext_tol=0.005, skin=0.02)
+        s.build()
+        w = s.work
+        per_node = np.diff(w.pair_ptr[: w.n_slaves + 1])
+        stats.append((w.n_slaves, per_node.max(), w.meta[C.META_N_TESTS] / w.n_slaves))
+    (n1, max1, tests1), (n2, max2, tests2) = stats
+    assert n2 >= 9 * n1
+    assert max1 < 20 and max2 < 20
+    assert tests2 < 1.3 * tests1 and tests2 < 40
+
+
+def test_pairs_from_an_old_build_stay_valid_within_half_the_skin():
+    rng = np.random.default_rng(3)
+    x, seg, cls = polygons_scene(
+        rng.uniform([0, 0.3], [3, 0.6], (8, 2)), 0.4, 0.1, rng, noise=0.1, rail=(-0.5, 3.5)
+    )
+    s = Scene(x, seg, cls, capture=0.03, ext_tol=0.005, skin=0.02)
+    s.build()
+    move = rng.normal(size=x.shape)
+    move *= (0.499 * s.skin * rng.random(x.shape[0]) / np.linalg.norm(move, axis=1))[:, None]
+    s.x += move
+    w = s.work
+    assert not C.needs_rebuild(s.x, w.x_ref, w.slave_nodes, w.meta, s.skin)
+    f_old, pen_old, n_old = s.forces()
+    s.slip[:] = 0
+    s.build()
+    f_new, pen_new, n_new = s.forces()
+    assert n_old == n_new > 5 and pen_old == pen_new
+    np.testing.assert_allclose(f_old, f_new, rtol=0, atol=1e-12 * np.abs(f_new).max())
+    s.x[7] += [0.0, 0.501 * s.skin]
+    assert C.needs_rebuild(s.x, w.x_ref, w.slave_nodes, w.meta, s.skin)
+
+
+# ------------------------------------------------------- cohesive exclusions
+def diamond(delta):
+    """Two triangles sharing the edge (0,0)-(0.1,0); triangle B (above) pushed down by delta."""
+    nodes = np.array([[0.0, 0.0], [0.1, 0.0], [0.05, -0.0866], [0.05, 0.0866]])
+    mesh = insert_cohesive(nodes, np.array([[0, 2, 1], [0, 1, 3]]))
+    x = mesh.nodes.copy()
+    top = mesh.cohesive_triangles[0, 1]
+    x[mesh.triangles[top]] -= [0.0, delta]
+    return mesh, x, top
+
+
+def particle_scene(mesh, x, alive, force_all_active=False, k=1e5):
+    alive = np.asarray(alive, np.bool_)
+    seg = C.particle_segments(mesh)
+    active = np.ones(seg.n, np.bool_) if force_all_active else seg.active(alive)
+    group = np.zeros(mesh.n_nodes, np.int64)
+    C.glue_groups(mesh.cohesive, alive, group)
+    return Scene(x, seg, np.ones(mesh.n_nodes, np.int64), active=active, group=group, k=k)
+
+
+@pytest.mark.parametrize("force_all_active", [False, True])
+def test_intact_cohesive_faces_do_not_contact(force_all_active):
+    """Compressed glued faces give no contact force (flags off, and glue groups as backstop)."""
+    mesh, x, _ = diamond(0.002)
+    s = particle_scene(mesh, x, [True], force_all_active)
+    s.build()
+    f, pen, n_act = s.forces()
+    assert n_act == 0 and pen == 0.0 and np.all(f == 0.0)
+
+
+def test_faces_of_deleted_cohesive_element_contact():
+    delta, k = 0.002, 1e5
+    mesh, x, top = diamond(delta)
+    s = particle_scene(mesh, x, [False], k=k)
+    assert s.active.all()
+    s.build()
+    f, pen, n_act = s.forces()
+    # Two-pass: each of the 4 face nodes is a slave at depth delta and also carries the
+    # reaction of the node facing it: 2 k delta on every face node, along the face normal.
+    coh = mesh.cohesive[0]
+    assert n_act == 4 and pen == pytest.approx(delta, rel=1e-9)
+    for i in coh[2:]:  # top face (triangle B) pushed up
+        np.testing.assert_allclose(f[i], [0.0, 2 * k * delta], rtol=1e-9, atol=1e-9)
+    for i in coh[:2]:
+        np.testing.assert_allclose(f[i], [0.0, -2 * k * delta], rtol=1e-9, atol=1e-9)
+    tips = sorted(set(range(mesh.n_nodes)) - {int(i) for i in coh})
+    assert len(tips) == 2 and np.all(f[tips] == 0.0)
+
+
+def fan():
+    """Square of 4 triangles round the centre vertex 4; cohesive on the 4 spokes."""
+    nodes = np.array([[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1], [0.05, 0.05]])
+    tri = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
+    return insert_cohesive(nodes, tri)
+
+
+def test_nodes_glued_round_a_crack_tip_do_not_contact_the_crack_faces():
+    mesh = fan()
+    # Spoke from corner (0.1, 0) to the centre, between triangles 0 and 1: the crack.
+    ct = mesh.cohesive_triangles
+    crack = int(
+        np.flatnonzero(((ct[:, 0] == 0) & (ct[:, 1] == 1)) | ((ct[:, 0] == 1) & (ct[:, 1] == 0)))[0]
+    )
+    alive = np.ones(mesh.n_cohesive, np.bool_)
+    alive[crack] = False
+    group = np.zeros(mesh.n_nodes, np.int64)
+    C.glue_groups(mesh.cohesive, alive, group)
+    centre_copies = [3 * t + 2 for t in range(4)]
+    assert len(set(group[centre_copies])) == 1  # the tip is still glued round the fan
+    corner_0, corner_1 = 3 * 0 + 1, 3 * 1 + 0  # copies of (0.1, 0) in triangles 0 and 1
+    assert group[corner_0] != group[corner_1]
+    # Close the crack: shift triangle 1 across the crack line (normal of the spoke).
+    x = mesh.nodes.copy()
+    spoke = np.array([-0.05, 0.05]) / np.hypot(0.05, 0.05)
+    normal_into_0 = np.array([-spoke[1], spoke[0]])  # from triangle 1 towards triangle 0
+    x[mesh.triangles[1]] += 0.001 * normal_into_0
+    s = particle_scene(mesh, x, alive)
+    s.build()
+    f, pen, n_act = s.forces()
+    # Only the two corner copies (the crack mouth) are in contact, one on each face.
+    assert n_act == 2 and pen == pytest.approx(0.001, rel=1e-6)
+    assert np.linalg.norm(f[corner_1]) > 0 and np.linalg.norm(f[corner_0]) > 0
+    loaded = {int(i) for i in np.flatnonzero(np.abs(f).sum(1) > 0)}
+    assert not loaded & set(centre_copies[2:])  # copies in triangles 2 and 3 untouched
+    assert abs(f.sum(0)).max() <= 1e-12 * np.abs(f).sum()
+
+
+@pytest.mark.parametrize("jitter", [0.0, 1e-4, -1e-4])
+def test_separated_neighbour_at_the_apex_of_a_thin_triangle_is_not_deep_inside_it(jitter):
+    """The copy of a shared vertex sits at the apex of a sliver, h = 0.01 mm above its base.
+
+    It is behind the base, within capture and within the extent, yet not inside:
+    the opposite-vertex test keeps it from reading as 0.01 mm deep.
+    """
+    nodes = np.array([[0.0, 0.0], [0.1, 0.0], [0.05, 0.01], [0.05, 0.1]])
+    mesh = insert_cohesive(nodes, np.array([[0, 1, 2], [1, 3, 2]]))  # sliver, its neighbour
+    s = particle_scene(mesh, mesh.nodes.copy(), [False], k=1e5)
+    s.capture = 0.02
+    apex_copy = 3 * 1 + 2  # the neighbour's copy of (0.05, 0.01)
+    s.x[apex_copy] += [0.0, jitter]
+    s.build()
+    f, pen, n_act = s.forces()
+    assert pen <= abs(jitter) + 1e-15
+    assert np.abs(f).max() <= 2 * 1e5 * abs(jitter) * (1 + 1e-9) + 1e-12  # two-pass
+
+
+def test_glue_groups_join_copies_through_intact_elements_only():
+    mesh = fan()
+    group = np.zeros(mesh.n_nodes, np.int64)
+    C.glue_groups(mesh.cohesive, np.ones(mesh.n_cohesive, np.bool_), group)
+    assert len(np.unique(group)) == 5  # the 5 original vertices
+    C.glue_groups(mesh.cohesive, np.zeros(mesh.n_cohesive, np.bool_), group)
+    assert len(np.unique(group)) == mesh.n_nodes
+    seg = C.particle_segments(mesh)
+    act = seg.active(np.array([True, False, True, True]))
+    assert act.sum() == 4 + 2 and np.all(act[seg.cohesive < 0])
+
+
+def test_particle_segments_have_the_solid_on_their_left():
+    from sandrepro.mesh import mesh_ellipse
+
+    nodes, tri = mesh_ellipse(0.71, 0.71, 0.1)
+    mesh = insert_cohesive(nodes, tri)
+    seg = C.particle_segments(mesh)
+    assert seg.n == mesh.boundary_edges.shape[0] + 2 * mesh.n_cohesive
+    x = mesh.nodes
+    a, b, c = x[seg.excl[:, 0]], x[seg.excl[:, 1]], x[seg.excl[:, 2]]
+    t = b - a
+    g_c = ((c - a)[:, 0] * t[:, 1] - (c - a)[:, 1] * t[:, 0]) / np.linalg.norm(t, axis=1)
+    assert np.all(g_c < -0.01)  # the opposite vertex lies inside: behind the outward normal
+    assert np.array_equal(seg.excl[:, :2], seg.nodes)
+
+
+def test_jittered_fragmented_particle_on_the_rail_shows_only_jitter_sized_penetration():
+    """All cohesive elements deleted, nodes jittered by 5e-4 mm, particle pressed 1e-3 mm
+    into the rail: no spurious deep contacts at fragment corners or thin triangles."""
+    from sandrepro.mesh import mesh_ellipse
+
+    rng = np.random.default_rng(4)
+    nodes, tri = mesh_ellipse(1.0, 1.0, 0.1, center=(0.0, 0.5))
+    mesh = insert_cohesive(nodes, tri)
+    n_p = mesh.n_nodes
+    xr = np.linspace(0.8, -0.8, 33)
+    x = np.vstack(
+        [
+            mesh.nodes + rng.uniform(-5e-4, 5e-4, (n_p, 2)) - [0.0, 1e-3],
+            np.stack([xr, np.zeros_like(xr)], 1),
+        ]
+    )
+    rail = C.rail_segments(np.stack([np.arange(32), np.arange(1, 33)], 1), n_p)
+    seg = C.Segments.concatenate([C.particle_segments(mesh), rail])
+    alive = np.zeros(mesh.n_cohesive, np.bool_)
+    group = np.zeros(x.shape[0], np.int64)
+    C.glue_groups(mesh.cohesive, alive, group)
+    cls = np.concatenate([np.ones(n_p, np.int64), np.zeros(33, np.int64)])
+    s = Scene(x, seg, cls, active=seg.active(alive), group=group, capture=0.025)
+    s.build()
+    f, pen, n_act = s.forces()
+    assert n_act > n_p // 2  # the fragments do touch
+    assert pen < 2.5e-3  # 1e-3 press + 2 x 5e-4 jitter (+ the rail's own jitter-free line)
+    assert np.abs(f.sum(0)).max() <= 1e-12 * np.abs(f).sum()
+
+
+# --------------------------------------------------------------- dynamic tests
+def step_block(x, v, m, dt, n_steps, s: Scene, f_ext, damp_y=0.0, record=None):
+    """Central differences for the two block nodes (2, 3); the rail nodes stay fixed."""
+    w = s.work
+    out = []
+    for _ in range(n_steps):
+        if C.needs_rebuild(x, w.x_ref, w.slave_nodes, w.meta, s.skin):
+            s.build()
+        f, pen, n_act = s.forces(v, dt)
+        fc = f[2:].copy()
+        a = (fc + f_ext - damp_y * np.array([0.0, 1.0]) * v[2:]) / m
+        v[2:] += dt * a
+        x[2:] += dt * v[2:]
+        out.append((fc.sum(0), pen))
+    return out
+
+
+def test_block_bounces_off_a_segment_with_the_penalty_oscillator_response():
+    k, m, v0 = 1.0e5, 1.0e-9, 1.0e3  # N/mm per node, t per node, mm/s
+    omega = math.sqrt(k / m)
+    dt = 0.02 * 2 / omega
+    x, seg, cls = block_on_rail(2e-4)
+    s = Scene(x, seg, cls, k=k, kt=1e4, capture=0.02, skin=0.01)
+    s.x = x
+    v = np.zeros_like(x)
+    v[2:] = [0.0, -v0]
+    s.mu_matrix = np.zeros((2, 2))
+    hist = step_block(x, v, m, dt, 400, s, np.zeros(2))
+    max_pen = max(h[1] for h in hist)
+    assert max_pen == pytest.approx(v0 / omega, rel=0.02)  # v0 sqrt(m / k)
+    np.testing.assert_allclose(v[2:, 1], v0, rtol=0.01)  # elastic rebound
+    assert x[2, 1] > 0.0 and np.all(v[2:, 0] == 0.0)
+
+
+def test_sliding_block_friction_force_equals_mu_times_normal_load():
+    k, kt, m = 1.0e5, 2.0e4, 1.0e-9
+    load = 50.0  # N on each block node
+    omega = math.sqrt(k / m)
+    dt = 0.05 * 2 / omega
+    x, seg, cls = block_on_rail(0.0, half_length=5.0)
+    s = Scene(x, seg, cls, k=k, kt=kt, capture=0.02, skin=0.005)
+    s.x = x
+    v = np.zeros_like(x)
+    f_ext = np.array([[0.75 * load, -load], [0.75 * load, -load]])  # drive 0.75 N > mu N
+    hist = step_block(x, v, m, dt, 300, s, f_ext, damp_y=2 * 0.5 * math.sqrt(k * m))
+    x_start = x[2, 0]
+    d_fric = 0.0
+    for _ in range(300):
+        hist += step_block(x, v, m, dt, 1, s, f_ext, damp_y=2 * 0.5 * math.sqrt(k * m))
+        d_fric += s.energies[2]
+    fc = np.array([h[0] for h in hist[300:]])
+    assert np.all(v[2:, 0] > 0)  # sliding
+    # Dissipation = friction force times the distance slid (both block nodes).
+    slid = x[2, 0] - x_start
+    assert d_fric == pytest.approx(-fc[:, 0].mean() * slid, rel=0.01)
+    ratio = -fc[:, 0].mean() / fc[:, 1].mean()
+    assert ratio == pytest.approx(0.5, rel=0.01)
+    assert fc[:, 1].mean() == pytest.approx(2 * load, rel=0.01)
+    # A drive below mu N sticks: the block creeps only by the elastic slip F / k_t.
+    x, seg, cls = block_on_rail(-2 * load / (2 * k))
+    s = Scene(x, seg, cls, k=k, kt=kt, capture=0.02, skin=0.005)
+    s.x = x
+    v = np.zeros_like(x)
+    f_ext[:, 0] = 0.2 * load  # peak dynamic spring force 2 F < mu N: no slip
+    creep = []
+    for _ in range(10):
+        step_block(x, v, m, dt, 60, s, f_ext, damp_y=2 * 0.5 * math.sqrt(k * m))
+        creep.append(x[2, 0] + 0.05)
+    assert -1e-12 < min(creep) and max(creep) <= 2 * 0.2 * load / kt * (1 + 1e-9)
+
+
+# ------------------------------------------------ penalty and stable increment
+def test_penalty_choice_keeps_penetration_below_five_percent_of_the_element():
+    e_quartz, h = 63000.0, 0.1
+    k = C.penalty_per_node(e_quartz, h, tributary_length=h, factor=2.0)
+    assert k == pytest.approx(2 * 63000.0)  # N/mm
+    for p in (1000.0, 3000.0, 6000.0):  # MPa
+        delta = C.penalty_penetration(p, e_quartz, h, factor=2.0)
+        assert delta == pytest.approx(p * h * 1.0 / k)  # force p l t over k
+        assert delta < 0.05 * h
+    assert C.penalty_factor_for(3000.0, e_quartz, 0.05) == pytest.approx(3000 / 3150)
+    # The kernel gives exactly that penetration in equilibrium with the pressure.
+    p = 3000.0
+    x, seg, cls = block_on_rail(0.0)
+    s = Scene(x, seg, cls, k=k, capture=0.02)
+    s.x[2:, 1] = -float(C.penalty_penetration(p, e_quartz, h))
+    s.build()
+    f, pen, _ = s.forces()
+    np.testing.assert_allclose(f[2:, 1], p * h, rtol=1e-12)  # p times tributary area 0.1 mm^2
+
+
+@pytest.mark.parametrize("m_master", [np.inf, 3e-12])
+def test_penalty_stable_dt_is_the_central_difference_limit(m_master):
+    k, m = 1.26e5, 3.6e-12
+    dt_crit = float(C.penalty_stable_dt(k, m, m_master, safety=1.0))
+
+    def amplitude(dt):
+        # Relative coordinate of the two-mass oscillator.
+        u, w = 1e-3, 0.0
+        inv_m = 1 / m + (0.0 if np.isinf(m_master) else 1 / m_master)
+        peak = 0.0
+        for _ in range(400):
+            w -= dt * k * inv_m * u
+            u += dt * w
+            peak = max(peak, abs(u))
+        return peak
+
+    assert amplitude(0.99 * dt_crit) < 0.2
+    assert amplitude(1.01 * dt_crit) > 1.0
+    dt_e = 1.0e-8
+    assert float(C.combined_stable_dt(dt_e, dt_e)) == pytest.approx(dt_e / math.sqrt(2))
+
+
+def test_segment_contact_step_rebuilds_only_when_needed():
+    x, seg, cls = block_on_rail(-0.001)
+    s = Scene(x, seg, cls, skin=0.01)
+    w = s.work
+    force = np.zeros_like(x)
+    args = lambda fr: (  # noqa: E731
+        s.x,
+        np.zeros_like(x),
+        1e-8,
+        seg.nodes,
+        s.active,
+        seg.excl,
+        seg.cls,
+        s.node_class,
+        ON,
+        MU,
+        s.group,
+        s.k,
+        s.kt,
+        s.capture,
+        s.ext_tol,
+        s.skin,
+        0.0,
+        fr,
+        w.node_mark,
+        w.cell_start,
+        w.cell_fill,
+        w.cell_items,
+        w.seg_list,
+        w.seg_geom,
+        w.node_normal,
+        w.slave_nodes,
+        w.pair_ptr,
+        w.pair_seg,
+        w.x_ref,
+        w.meta,
+        w.fmeta,
+        s.slip,
+        force,
+    )
+    pen, n, rebuilt, *_ = C.segment_contact_step(*args(False))
+    assert rebuilt and n == 2 and pen == pytest.approx(0.001)
+    assert not C.segment_contact_step(*args(False))[2]
+    s.x[2, 0] += 0.006
+    assert C.segment_contact_step(*args(False))[2]
+    assert C.segment_contact_step(*args(True))[2]
+    assert w.meta[C.META_N_BUILDS] == 3
