@@ -42,6 +42,22 @@ mesh:
   algorithm: 6                # gmsh Frontal-Delaunay
   boundary_seed_factor: 1.15  # boundary spacing / element size (calibrated to Table 3)
 
+simulation:                   # open choices of the explicit run (docs/wheel_rail.md)
+  wheel_speed: 20000.0        # mm/s (20 m/s)
+  accel_time: 1.0e-4          # s, smooth speed ramp at the start of rolling
+  wheel_mass: 1.0e-4          # t, reference-point mass for the free vertical motion
+  preload_time: 3.0e-4        # s, load on and settle before rolling
+  load_ramp_time: 1.5e-4      # s
+  preload_damping: 1.0e+5     # 1/s, mass-proportional damping during the preload only
+  mass_scaling_dt: 2.0e-8     # s, target increment of fixed mass scaling (null: none)
+  safety: 0.8                 # on the stable increment
+  bulk_viscosity: [0.06, 1.2] # Abaqus defaults (linear, quadratic)
+  penalty_factor: 2.0         # contact penalty factor * E / element size
+  contact_capture: 0.03       # mm, deepest penetration a node-segment pair is taken at
+  contact_skin: 0.02          # mm, Verlet skin of the contact search
+  output_interval: 0.25       # mm of travel between history rows
+  snapshot_interval: 5.0      # mm of travel between snapshots
+
 friction:
   particle: 0.5               # wheel-fragment, fragment-rail, fragment-fragment
   wheel_rail: 0.0             # frictionless

@@ -83,6 +83,36 @@ properties:
       algorithm: {type: integer, enum: [1, 2, 5, 6, 7, 8, 9], default: 6}
       boundary_seed_factor: {type: number, exclusiveMinimum: 0, default: 1.15}
 
+  simulation:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: open choices of the explicit wheel-rail run (docs/wheel_rail.md)
+    properties:
+      wheel_speed: {type: number, exclusiveMinimum: 0, default: 20000.0, description: "mm/s"}
+      accel_time: {type: number, minimum: 0, default: 1.0e-4, description: "s, smooth speed ramp"}
+      wheel_mass: {type: number, exclusiveMinimum: 0, default: 1.0e-4, description: "t"}
+      preload_time: {type: number, exclusiveMinimum: 0, default: 3.0e-4, description: "s"}
+      load_ramp_time: {type: number, minimum: 0, default: 1.5e-4, description: "s"}
+      preload_damping: {type: number, minimum: 0, default: 1.0e+5, description: "1/s, mass-proportional, preload only"}
+      mass_scaling_dt:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: 2.0e-8
+        description: "s, target increment of fixed mass scaling (null: none)"
+      safety: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.8}
+      bulk_viscosity:
+        type: array
+        items: {type: number, minimum: 0}
+        minItems: 2
+        maxItems: 2
+        default: [0.06, 1.2]
+      penalty_factor: {type: number, exclusiveMinimum: 0, default: 2.0}
+      contact_capture: {type: number, exclusiveMinimum: 0, default: 0.03, description: "mm"}
+      contact_skin: {type: number, exclusiveMinimum: 0, default: 0.02, description: "mm"}
+      output_interval: {type: number, exclusiveMinimum: 0, default: 0.25, description: "mm of travel"}
+      snapshot_interval: {type: number, exclusiveMinimum: 0, default: 5.0, description: "mm of travel"}
+
   friction:
     type: object
     additionalProperties: false

@@ -1,0 +1,90 @@
+"""Per-case run files (docs/run_output.md): histories and snapshots as netCDF via xarray."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import __version__
+
+
+def git_commit() -> str:
+    """Commit of the source tree, or ``unknown``."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                             cwd=Path(__file__).parent, timeout=5)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def run_dataset(rows: list[dict], snaps: list[dict], units: dict, attrs: dict,
+                triangles: np.ndarray) -> xr.Dataset:
+    """Dataset of one run: ``time`` histories and ``snapshot`` states.
+
+    Parameters
+    ----------
+    rows : history rows (dicts of floats, one per output).
+    snaps : snapshot dicts (``time``, ``wheel_displacement``, ``wheel_centre``,
+        ``particle_x``, ``cohesive_deleted``, ``fragment_id``).
+    units : ``name -> (units, long_name)``.
+    attrs : global attributes.
+    triangles : (m, 3) particle triangles in particle node numbers.
+    """
+    time = np.array([r["time"] for r in rows])
+    data = {}
+    for name in rows[0]:
+        if name == "time":
+            continue
+        u, long = units.get(name, ("1", name))
+        data[name] = ("time", np.array([r[name] for r in rows], dtype=np.float64),
+                      {"units": u, "long_name": long})
+    ds = xr.Dataset(data, coords={"time": ("time", time, {"units": "s",
+                                                          "long_name": "simulated time"})})
+    ds = ds.set_coords("wheel_displacement")
+    if snaps:
+        ds["snapshot_time"] = ("snapshot", np.array([s["time"] for s in snaps]),
+                               {"units": "s", "long_name": "time of the snapshot"})
+        ds["snapshot_wheel_displacement"] = (
+            "snapshot", np.array([s["wheel_displacement"] for s in snaps]),
+            {"units": "mm", "long_name": "wheel travel at the snapshot"})
+        ds["snapshot_wheel_centre"] = (
+            ("snapshot", "xy"), np.stack([s["wheel_centre"] for s in snaps]),
+            {"units": "mm", "long_name": "wheel centre"})
+        if triangles.shape[0]:
+            ds["particle_x"] = (("snapshot", "node", "xy"),
+                                np.stack([s["particle_x"] for s in snaps]),
+                                {"units": "mm", "long_name": "particle node positions"})
+            ds["cohesive_deleted"] = (("snapshot", "cohesive"),
+                                      np.stack([s["cohesive_deleted"] for s in snaps])
+                                      .astype(np.int8),
+                                      {"units": "1", "long_name": "1 where deleted"})
+            ds["fragment_id"] = (("snapshot", "triangle"),
+                                 np.stack([s["fragment_id"] for s in snaps]).astype(np.int32),
+                                 {"units": "1", "long_name": "fragment label per triangle"})
+            ds["triangles"] = (("triangle", "corner"), triangles.astype(np.int32),
+                               {"units": "1", "long_name": "particle triangle nodes"})
+    ds.attrs.update(attrs)
+    ds.attrs.setdefault("sandrepro_version", __version__)
+    ds.attrs.setdefault("git_commit", git_commit())
+    return ds
+
+
+def write_netcdf(ds: xr.Dataset, path: str | Path) -> None:
+    """Write ``ds`` to ``path`` under a temporary name, then rename (atomic)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".nc.part", dir=path.parent)
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

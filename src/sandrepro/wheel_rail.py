@@ -1,0 +1,753 @@
+r"""The paper's wheel-rail model: rigid wheel, deformable rail, cohesive particle, contact.
+
+Units: mm, N, MPa, t, s; energy mJ. Plane strain, thickness 1 mm. The rail top is
+y = 0, the wheel's initial contact point x = 0, the wheel moves towards +x.
+
+Wheel (rigid analytic circle, radius R, reference point at its centre)
+----------------------------------------------------------------------
+* x prescribed: at rest through the preload, then ``x_c = v D(t - t_pre)`` with the
+  smooth-step integral ``D`` (speed ramp over ``accel_time``);
+* rotation prescribed: traction ``theta = -slip_factor * s / R`` with
+  ``slip_factor = slip_rotation R / travel`` (1.1 for the paper's 0.242 rad over
+  110 mm: the rim turns 10 % faster than rolling); braking ``theta = 0``;
+* y free: ``m_w a_y = F_y(contact) - N(t)`` with the load ``N`` ramped on (smooth
+  step over ``load_ramp_time``) during the preload.
+
+Preload
+-------
+Before the wheel moves, the load is brought on and the wheel-rail pair settles under
+mass-proportional damping ``f -= alpha m v`` (dynamic relaxation, ``preload_damping``
+= alpha, 1/s) applied to every node and to the wheel, for ``preload_time`` s. The
+damping is off once the wheel rolls. The particle sits 55 mm ahead, out of reach.
+
+Contact (:mod:`sandrepro.contact`)
+----------------------------------
+* wheel - rail top nodes: frictionless penalty; wheel - particle nodes: Coulomb mu;
+* node-to-segment (two-pass) between particle and rail and among fragments, with the
+  faces of deleted cohesive elements switched on as they appear;
+* nodal penalty ``k_i = factor E_i / h_i * l_i`` with the node's material modulus
+  ``E_i``, local element size ``h_i`` and tributary length ``l_i`` of its active
+  surface segments (so ``delta / h = p / (factor E)``); stick stiffness ``kt = k``.
+
+Results
+-------
+``F_x, F_y, M_z``: the contact force and moment on the wheel (what the reference
+point's reaction carries). ``mu = s_op F_x / N`` with ``s_op = +1`` in traction (the
+force drives the wheel on) and ``-1`` in braking (it holds the wheel back).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time as _time
+from collections import namedtuple
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from . import contact as ct
+from . import explicit as ex
+from .case_meshes import case_particle_mesh, rail_mesh
+from .cohesive_law import params_array
+from .config import Case, get_case
+
+# Wheel state ``ws`` (float64 array) layout.
+W_X, W_Y, W_VY, W_THETA, W_FX, W_FY, W_MZ, W_S, W_OMEGA, W_VX = range(10)
+W_WORK, W_DAMP, W_FRICTION, W_MAXPEN, W_NCONTACT, W_REBUILDS, W_E_PEN, W_E_STICK = range(10, 18)
+W_P_DX, W_P_DTH, W_P_DY, W_P_FX0, W_P_MZ0, W_P_L0, W_P_L1, W_P_REBUILD = range(18, 26)
+W_PENDING, W_SIZE = 26, 27
+
+WheelParams = namedtuple(
+    "WheelParams",
+    "radius mass load load_ramp_time preload_time accel_time speed slip_factor damping",
+)
+ContactData = namedtuple(
+    "ContactData",
+    "wheel_nodes coef_node k_node kt_node mu_node l_trib slip_wheel slip_seg "
+    "seg_nodes seg_active seg_excl seg_class seg_cohesive node_class contact_on mu_matrix "
+    "node_group coh_alive capture ext_tol skin cell_size "
+    "node_mark cell_start cell_fill cell_items seg_list seg_geom node_normal slave_nodes "
+    "pair_ptr pair_seg x_ref meta fmeta",
+)
+
+
+# ----------------------------------------------------------------------------
+# Numba step
+# ----------------------------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def wheel_kinematics(t, wp):
+    """Travel s (mm), speed v_x (mm/s), rotation (rad), angular speed (rad/s) at time t (s)."""
+    if t <= wp.preload_time:
+        return 0.0, 0.0, 0.0, 0.0
+    amp, _, d = ex.smooth_step(t - wp.preload_time, wp.accel_time)
+    s = wp.speed * d
+    vx = wp.speed * amp
+    return s, vx, -wp.slip_factor * s / wp.radius, -wp.slip_factor * vx / wp.radius
+
+
+@numba.njit(cache=True)
+def refresh_surfaces(x, coh_conn, deleted, cd):
+    """After deletions: activate the exposed faces, regroup glued nodes, update penalties."""
+    for e in range(coh_conn.shape[0]):
+        cd.coh_alive[e] = not deleted[e]
+    ct.update_segment_active(cd.seg_cohesive, cd.coh_alive, cd.seg_active)
+    ct.glue_groups(coh_conn, cd.coh_alive, cd.node_group)
+    ct.tributary_lengths(x, cd.seg_nodes, cd.seg_active, cd.l_trib)
+    for i in range(cd.k_node.shape[0]):
+        cd.k_node[i] = cd.coef_node[i] * cd.l_trib[i]
+        cd.kt_node[i] = cd.k_node[i]
+
+
+@numba.njit(cache=True)
+def finish_step(dt, st, acc, ws, wp, cd, mass):
+    """Contact forces, preload damping and the wheel's work of the pending step.
+
+    Returns 0, or ``-n_needed`` when the pair list overflowed (nothing changed:
+    grow ``pair_seg`` and call again).
+    """
+    wf = np.zeros(3)
+    centre = np.array([ws[W_X], ws[W_Y]])
+    wvel = np.array([ws[W_VX], ws[W_VY]])
+    rebuild = ws[W_P_REBUILD] > 0.0
+    # node-to-segment first: on overflow nothing has been added yet
+    pen_s, n_s, rebuilt, e_ps, e_ss, d_s = ct.segment_contact_step(
+        st.x, st.v, dt, cd.seg_nodes, cd.seg_active, cd.seg_excl, cd.seg_class,
+        cd.node_class, cd.contact_on, cd.mu_matrix, cd.node_group, cd.k_node, cd.kt_node,
+        cd.capture, cd.ext_tol, cd.skin, cd.cell_size, rebuild, cd.node_mark,
+        cd.cell_start, cd.cell_fill, cd.cell_items, cd.seg_list, cd.seg_geom,
+        cd.node_normal, cd.slave_nodes, cd.pair_ptr, cd.pair_seg, cd.x_ref, cd.meta,
+        cd.fmeta, cd.slip_seg, st.f)
+    if n_s < 0:
+        return n_s
+    pen_w, n_w, e_pw, e_sw, d_w = ct.wheel_contact_forces(
+        st.x, st.v, cd.wheel_nodes, centre, wp.radius, wvel, ws[W_OMEGA], cd.k_node,
+        cd.kt_node, cd.mu_node, cd.slip_wheel, dt, st.f, wf)
+    if acc[ex.ACC_TIME] <= wp.preload_time:
+        c = wp.damping
+        e = 0.0
+        for i in range(st.f.shape[0]):
+            fx = c * mass[i] * st.v[i, 0]
+            fy = c * mass[i] * st.v[i, 1]
+            st.f[i, 0] -= fx
+            st.f[i, 1] -= fy
+            e += (fx * st.v[i, 0] + fy * st.v[i, 1]) * dt
+        ws[W_DAMP] += e
+    # trapezoidal work of the agents driving the wheel: -F_x dx - M_z dtheta - N dy
+    ws[W_WORK] += (-0.5 * (ws[W_P_FX0] + wf[0]) * ws[W_P_DX]
+                   - 0.5 * (ws[W_P_MZ0] + wf[2]) * ws[W_P_DTH]
+                   - 0.5 * (ws[W_P_L0] + ws[W_P_L1]) * ws[W_P_DY])
+    ws[W_FX] = wf[0]
+    ws[W_FY] = wf[1]
+    ws[W_MZ] = wf[2]
+    ws[W_MAXPEN] = max(ws[W_MAXPEN], pen_w, pen_s)
+    ws[W_NCONTACT] = n_w + n_s
+    ws[W_E_PEN] = e_pw + e_ps
+    ws[W_E_STICK] = e_sw + e_ss
+    ws[W_FRICTION] += d_w + d_s
+    if rebuilt:
+        ws[W_REBUILDS] += 1.0
+    ws[W_PENDING] = 0.0
+    acc[ex.ACC_STEP] += 1.0
+    return 0
+
+
+@numba.njit(cache=True)
+def start_step(dt, bulk, coh, pl, st, acc, ws, wp, cd):
+    """Kick-drift nodes and wheel, bulk and cohesive forces; contact is left pending."""
+    t0 = acc[ex.ACC_TIME]
+    t1 = t0 + dt
+    lam0, _, _ = ex.smooth_step(t0, wp.load_ramp_time)
+    lam1, _, _ = ex.smooth_step(t1, wp.load_ramp_time)
+    # nodes: kick and drift with the total force at x^n; f zeroed
+    ex._kick_drift(st.x, st.v, st.f, bulk.inv_mass, dt)
+    # wheel y: leapfrog under contact force, load and (preload) damping
+    fy = ws[W_FY] - lam0 * wp.load
+    if t0 < wp.preload_time:
+        vy = ws[W_VY]
+        fy -= wp.damping * wp.mass * vy
+        ws[W_DAMP] += wp.damping * wp.mass * vy * vy * dt
+    ws[W_VY] += dt * fy / wp.mass
+    dy = dt * ws[W_VY]
+    s1, vx1, th1, om1 = wheel_kinematics(t1, wp)
+    ws[W_P_DX] = s1 - ws[W_S]
+    ws[W_P_DTH] = th1 - ws[W_THETA]
+    ws[W_P_DY] = dy
+    ws[W_P_FX0] = ws[W_FX]
+    ws[W_P_MZ0] = ws[W_MZ]
+    ws[W_P_L0] = lam0 * wp.load
+    ws[W_P_L1] = lam1 * wp.load
+    ws[W_X] += s1 - ws[W_S]
+    ws[W_Y] += dy
+    ws[W_S] = s1
+    ws[W_THETA] = th1
+    ws[W_OMEGA] = om1
+    ws[W_VX] = vx1
+    acc[ex.ACC_TIME] = t1
+    n_del0 = acc[ex.ACC_N_DELETED]
+    acc[ex.ACC_E_VISC] += ex._forces(bulk, coh, pl, st, acc, dt)
+    ws[W_P_REBUILD] = 0.0
+    if acc[ex.ACC_N_DELETED] != n_del0:
+        refresh_surfaces(st.x, coh.conn, st.deleted, cd)
+        ws[W_P_REBUILD] = 1.0
+    ws[W_PENDING] = 1.0
+
+
+@numba.njit(cache=True)
+def run_chunk(n_steps, dt, bulk, coh, pl, st, acc, ws, wp, cd, travel_end):
+    """Advance up to ``n_steps`` steps (stopping once the travel reaches ``travel_end``).
+
+    Returns ``(steps_done, status)``; status ``-n`` means the contact pair list
+    overflowed mid-step (grow it, call :func:`finish_step`, then go on).
+    """
+    for k in range(n_steps):
+        start_step(dt, bulk, coh, pl, st, acc, ws, wp, cd)
+        status = finish_step(dt, st, acc, ws, wp, cd, bulk.mass)
+        if status < 0:
+            return k, status
+        if ws[W_S] >= travel_end:
+            return k + 1, 1
+    return n_steps, 0
+
+
+# ----------------------------------------------------------------------------
+# Python side: set-up
+# ----------------------------------------------------------------------------
+
+
+@dataclass
+class WheelRailSetup:
+    """Everything a run needs, prepared once.
+
+    Attributes
+    ----------
+    config : the validated config (with the simulation block filled in).
+    case : the :class:`~sandrepro.config.Case`, or None for a run without particle.
+    solver : :class:`sandrepro.explicit.Solver` over rail (nodes first) and particle.
+    n_rail_nodes, n_rail_triangles : sizes of the rail part.
+    particle_triangles : (m_p, 3) particle triangles in global node numbers.
+    particle_cohesive : number of cohesive elements.
+    wp : :data:`WheelParams`; cd : :data:`ContactData`.
+    rail_top_nodes : global indices of the rail top nodes, sorted by x.
+    added_mass_percent : mass added by mass scaling, % of the model mass.
+    """
+
+    config: dict
+    case: Case | None
+    solver: ex.Solver
+    n_rail_nodes: int
+    n_rail_triangles: int
+    particle_triangles: np.ndarray
+    particle_cohesive: int
+    wp: tuple
+    cd: tuple
+    rail_top_nodes: np.ndarray
+    added_mass_percent: float
+    dt_contact: float
+
+
+def simulation_options(config: dict) -> dict:
+    """The ``simulation`` block with the schema's defaults."""
+    return dict(config.get("simulation", {}))
+
+
+def _node_min_edge(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Shortest edge (mm) of the triangles at each node."""
+    p = nodes[triangles]
+    edge = np.linalg.norm(p - np.roll(p, -1, axis=1), axis=2)
+    h = np.full(nodes.shape[0], np.inf)
+    for k in range(3):
+        np.minimum.at(h, triangles[:, k], np.minimum(edge[:, k], edge[:, (k + 2) % 3]))
+    return h
+
+
+def _max_tributary(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Largest possible tributary length (mm) of each node: half its two triangle edges."""
+    p = nodes[triangles]
+    edge = np.linalg.norm(p - np.roll(p, -1, axis=1), axis=2)
+    out = np.zeros(nodes.shape[0])
+    for k in range(3):
+        np.add.at(out, triangles[:, k], 0.5 * (edge[:, k] + edge[:, (k + 2) % 3]))
+    return out
+
+
+def build(config: dict, case: str | Case | None, operation: str | None = None) -> WheelRailSetup:
+    """Assemble rail, particle (optional), wheel and contact for one run.
+
+    Parameters
+    ----------
+    config : validated config.
+    case : case name or Case; None runs the wheel on the rail alone (``operation``
+        then says traction or braking).
+    """
+    sim = simulation_options(config)
+    if isinstance(case, str):
+        case = get_case(config, case)
+    operation = case.operation if case is not None else (operation or "braking")
+    rail = rail_mesh(config)
+    mat_r = config["materials"]["rail"]
+    mat_p = config["materials"]["particle"]
+    nr, mr = rail.n_nodes, rail.n_triangles
+    if case is not None:
+        pm = case_particle_mesh(config, case)
+        nodes = np.vstack([rail.nodes, pm.nodes])
+        tri = np.vstack([rail.triangles, pm.triangles + nr])
+        coh = pm.cohesive + nr
+        coh_tri = pm.cohesive_triangles + mr
+        mat_id = np.concatenate([np.zeros(mr, np.int64), np.ones(pm.n_triangles, np.int64)])
+    else:
+        pm = None
+        nodes, tri = rail.nodes.copy(), rail.triangles.copy()
+        coh = np.zeros((0, 4), np.int64)
+        coh_tri = np.zeros((0, 2), np.int64)
+        mat_id = np.zeros(mr, np.int64)
+    n = nodes.shape[0]
+    fixed = np.zeros((n, 2), bool)
+    fixed[rail.bottom_nodes] = True
+
+    # contact coefficients: k_i = factor E_i / h_ref * l_i
+    factor = float(sim["penalty_factor"])
+    h_ref = float(config["mesh"]["element_size"])
+    E_node = np.full(n, mat_r["E"])
+    E_node[nr:] = mat_p["E"]
+    coef = factor * E_node / h_ref
+    rho = np.array([mat_r["density"], mat_p["density"]])
+    target = sim.get("mass_scaling_dt")
+    safety = float(sim["safety"])
+    base_mass = np.zeros(n)
+    np.add.at(base_mass, tri.ravel(), np.repeat(_areas(nodes, tri) * rho[mat_id] / 3.0, 3))
+    # stiffest contact spring a node can get: rail top nodes their top-edge share,
+    # particle nodes (each owned by one triangle) half of their two edges
+    l_max = np.zeros(n)
+    rail_seg = ct.rail_segments(rail.top_edges, 0)
+    ct.tributary_lengths(nodes, rail_seg.nodes, np.ones(rail_seg.n, np.bool_), l_max)
+    if pm is not None:
+        l_max[nr:] = _max_tributary(nodes[nr:], pm.triangles)
+    k_max = coef * l_max
+    material_rows, mat_id = _contact_mass_scaling(
+        np.array([[mat_r["E"], mat_r["nu"], rho[0]], [mat_p["E"], mat_p["nu"], rho[1]]]),
+        mat_id, tri, base_mass, k_max, target, safety)
+    materials = material_rows
+    cp = config["cohesive"]
+    model = ex.Model(
+        nodes, tri, materials, material_id=mat_id, cohesive=coh,
+        cohesive_params=params_array(1.0, **{k: cp[k] for k in
+                                             ("k_n", "k_s", "N_max", "S_max", "G_n", "G_s", "eta")}),
+        cohesive_triangles=coh_tri, fixed=fixed,
+        bulk_viscosity=tuple(sim["bulk_viscosity"]),
+    )
+    probe = ex.Solver(model, safety=safety, mass_scaling_dt=target)
+    mass = probe.mass
+    sel = np.flatnonzero(k_max > 0)
+    dt_contact = float(np.min(2.0 * np.sqrt(mass[sel] / k_max[sel]))) if sel.size else np.inf
+    dt = safety / math.sqrt(probe.dt_stable ** -2 + dt_contact ** -2)
+    solver = ex.Solver(model, safety=safety, dt=dt, mass_scaling_dt=target)
+    m0 = float(base_mass.sum())
+    added = 100.0 * (float(solver.mass.sum()) - m0) / m0
+
+    # contact data
+    parts = [ct.rail_segments(rail.top_edges, 0)]
+    inv_coh = np.empty(coh.shape[0], np.int64)
+    inv_coh[solver.coh_order] = np.arange(coh.shape[0])
+    if pm is not None:
+        seg_p = ct.particle_segments(pm, node_offset=nr)
+        internal = seg_p.cohesive >= 0
+        seg_p.cohesive[internal] = inv_coh[seg_p.cohesive[internal]]
+        parts.append(seg_p)
+    seg = ct.Segments.concatenate(parts)
+    node_class = np.zeros(n, np.int64)
+    node_class[nr:] = ct.CLASS_PARTICLE
+    contact_on, mu_matrix = ct.default_class_tables(float(config["friction"]["particle"]))
+    mu_node = np.zeros(n)
+    mu_node[nr:] = float(config["friction"]["particle"])
+    mu_node[:nr] = float(config["friction"].get("wheel_rail", 0.0))
+    wheel_nodes = np.concatenate([rail.top_nodes, np.arange(nr, n)]).astype(np.int64)
+    work = ct.allocate_pair_work(n, seg.n)
+    capture = float(sim["contact_capture"])
+    skin = float(sim["contact_skin"])
+    ext_tol = float(sim.get("contact_ext_tol", 0.25 * h_ref))
+    coh_conn = solver.coh.conn
+    cd = ContactData(
+        wheel_nodes, coef, np.zeros(n), np.zeros(n), mu_node, np.zeros(n), np.zeros((n, 2)),
+        np.zeros((n, 2)), seg.nodes, seg.active(), seg.excl, seg.cls, seg.cohesive,
+        node_class, contact_on, mu_matrix, np.arange(n, dtype=np.int64),
+        np.ones(coh.shape[0], np.bool_), capture, ext_tol, skin, 0.0,
+        work.node_mark, work.cell_start, work.cell_fill, work.cell_items, work.seg_list,
+        work.seg_geom, work.node_normal, work.slave_nodes, work.pair_ptr, work.pair_seg,
+        work.x_ref, work.meta, work.fmeta,
+    )
+    refresh_surfaces(nodes, coh_conn, np.zeros(coh.shape[0], np.bool_), cd)
+    w = config["wheel"]
+    slip_factor = w["slip_rotation"] * w["radius"] / w["travel"] if operation == "traction" else 0.0
+    wp = WheelParams(
+        float(w["radius"]), float(sim["wheel_mass"]), float(w["load"]),
+        float(sim["load_ramp_time"]), float(sim["preload_time"]), float(sim["accel_time"]),
+        float(sim["wheel_speed"]), float(slip_factor), float(sim["preload_damping"]),
+    )
+    return WheelRailSetup(
+        config, case, solver, nr, mr,
+        pm.triangles + nr if pm is not None else np.zeros((0, 3), np.int64),
+        int(coh.shape[0]), wp, cd, rail.top_nodes.astype(np.int64), added, dt_contact,
+    )
+
+
+def _contact_mass_scaling(materials, mat_id, tri, base_mass, k_max, target, safety):
+    """Scale the density of triangles at nodes whose contact spring is too stiff.
+
+    A node of mass ``m`` with penalty ``k`` is stable for ``dt <= 2 sqrt(m / k)``; to
+    reach ``target / safety`` it needs ``m >= k (target / (2 safety))^2``. Each
+    triangle takes the largest factor of its nodes, rounded up to a power of
+    2^(1/4), so every node gets at least its factor; each (material, factor) pair is
+    one row of the returned material table.
+
+    Returns the material table (rows ``[E, nu, rho]``) and the new material ids.
+    """
+    if not target:
+        return materials, mat_id
+    need = k_max * (float(target) / (2.0 * safety)) ** 2
+    node_factor = np.maximum(1.0, need / np.maximum(base_mass, 1e-300))
+    tri_factor = node_factor[tri].max(axis=1)
+    level = np.ceil(np.log2(tri_factor) * 4.0 - 1e-9).astype(np.int64)
+    level = np.maximum(level, 0)
+    keys = mat_id * 1000 + level
+    uniq, new_id = np.unique(keys, return_inverse=True)
+    rows = []
+    for key in uniq:
+        base = materials[key // 1000].copy()
+        base[2] *= 2.0 ** ((key % 1000) / 4.0)
+        rows.append(base)
+    return np.array(rows), new_id.astype(np.int64)
+
+
+def _areas(nodes, tri):
+    p = nodes[tri]
+    e1 = p[:, 1] - p[:, 0]
+    e2 = p[:, 2] - p[:, 0]
+    return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+
+
+def grow_pairs(cd: tuple, n_needed: int) -> tuple:
+    """A ContactData with a longer pair list."""
+    return cd._replace(pair_seg=np.zeros(int(1.5 * n_needed) + 16, np.int64))
+
+
+# ----------------------------------------------------------------------------
+# Python side: running
+# ----------------------------------------------------------------------------
+
+
+def hertz_line_contact(load: float, radius: float, E: float, nu: float) -> tuple[float, float]:
+    """Half-width a (mm) and peak pressure p0 (MPa) of a rigid cylinder on a half-space.
+
+    ``E* = E / (1 - nu^2)``, ``a = sqrt(4 P R / (pi E*))``, ``p0 = 2 P / (pi a)`` for a
+    load ``P`` per unit length (N/mm).
+    """
+    e_star = E / (1.0 - nu * nu)
+    a = math.sqrt(4.0 * load * radius / (math.pi * e_star))
+    return a, 2.0 * load / (math.pi * a)
+
+
+def contact_pressure(setup: WheelRailSetup, st: ex.State, ws: np.ndarray):
+    """Rail-top contact pressure (MPa) under the wheel: node x (mm), pressure (MPa)."""
+    x = st.x[setup.rail_top_nodes]
+    c = np.array([ws[W_X], ws[W_Y]])
+    gap = np.hypot(x[:, 0] - c[0], x[:, 1] - c[1]) - setup.wp.radius
+    k = setup.cd.k_node[setup.rail_top_nodes]
+    force = np.where(gap < 0, -gap * k, 0.0)
+    trib = setup.cd.l_trib[setup.rail_top_nodes]
+    return x[:, 0], np.where(trib > 0, force / np.maximum(trib, 1e-300), 0.0)
+
+
+def fit_hertz_profile(xs: np.ndarray, p: np.ndarray, centre: float) -> tuple[float, float]:
+    """Least-squares fit of ``p0 sqrt(1 - ((x - c)/a)^2)`` to nodal pressures: (a, p0).
+
+    The half-width is searched on a fine grid; for each trial ``a`` the best ``p0``
+    is linear. Only nodes within 1.5x the outermost loaded node take part.
+    """
+    loaded = p > 0
+    if loaded.sum() < 3:
+        return float("nan"), float("nan")
+    r = np.abs(xs - centre)
+    reach = r[loaded].max()
+    use = r <= 1.5 * reach + 1e-12
+    best = (np.inf, np.nan, np.nan)
+    for a in np.linspace(0.5 * reach, 1.5 * reach, 2001):
+        shape = np.sqrt(np.clip(1.0 - (r[use] / a) ** 2, 0.0, None))
+        denom = float(shape @ shape)
+        if denom <= 0:
+            continue
+        p0 = float(shape @ p[use]) / denom
+        res = float(np.sum((p[use] - p0 * shape) ** 2))
+        if res < best[0]:
+            best = (res, a, p0)
+    return float(best[1]), float(best[2])
+
+
+def fragments(setup: WheelRailSetup) -> tuple[int, np.ndarray]:
+    """Number of fragments and the fragment label of each particle triangle."""
+    if setup.particle_triangles.shape[0] == 0:
+        return 0, np.zeros(0, np.int64)
+    g = setup.cd.node_group[setup.particle_triangles[:, 0]]
+    labels, inverse = np.unique(g, return_inverse=True)
+    return int(labels.size), inverse.astype(np.int64)
+
+
+def initial_wheel_state(setup: WheelRailSetup) -> np.ndarray:
+    ws = np.zeros(W_SIZE)
+    ws[W_Y] = setup.wp.radius
+    return ws
+
+
+def config_hash(config: dict) -> str:
+    """Short SHA-256 of the config (sorted JSON)."""
+    return hashlib.sha256(json.dumps(config, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def advance(setup: WheelRailSetup, st: ex.State, ws: np.ndarray, n_steps: int,
+            travel_end: float) -> tuple[int, bool]:
+    """Advance up to ``n_steps`` steps; returns (steps done, travel reached)."""
+    sv = setup.solver
+    done = 0
+    while done < n_steps:
+        k, status = run_chunk(n_steps - done, sv.dt, sv.bulk, sv.coh, sv.pl, st.arrays(),
+                              st.acc, ws, setup.wp, setup.cd, travel_end)
+        done += k
+        if status == 1:
+            return done, True
+        if status < 0:
+            setup.cd = grow_pairs(setup.cd, -status)
+            again = finish_step(sv.dt, st.arrays(), st.acc, ws, setup.wp, setup.cd, sv.bulk.mass)
+            if again < 0:
+                raise RuntimeError("contact pair list keeps overflowing")
+            done += 1
+            if ws[W_S] >= travel_end:
+                return done, True
+    return done, False
+
+
+def energies(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
+    """Energies (mJ) of the coupled system and the balance error.
+
+    ``E_kinetic`` counts the nodes (mid-step velocities) and the wheel's vertical
+    motion; ``W_external`` is the work of the agents that drive the wheel (x and
+    rotation) and of the load. Balance: ``E_kin + E_strain + E_coh + E_contact +
+    E_frac + E_visc + E_friction + E_damping - W_ext = 0``.
+    """
+    sv = setup.solver
+    acc = st.acc
+    m = sv.mass[:, None]
+    ke_nodes = 0.5 * float(np.sum(m * st.v * st.v))
+    nr = setup.n_rail_nodes
+    ke_particle = 0.5 * float(np.sum(m[nr:] * st.v[nr:] * st.v[nr:]))
+    ke_wheel = 0.5 * setup.wp.mass * ws[W_VY] ** 2
+    e = {
+        "E_kinetic": ke_nodes + ke_wheel,
+        "E_kinetic_particle": ke_particle,
+        "E_kinetic_rail": ke_nodes - ke_particle,
+        "E_strain": float(acc[ex.ACC_E_STRAIN]),
+        "E_cohesive": float(acc[ex.ACC_E_COH]),
+        "E_fracture": float(st.dissipated.sum()),
+        "E_viscous": float(acc[ex.ACC_E_VISC]),
+        "E_contact": float(ws[W_E_PEN] + ws[W_E_STICK]),
+        "E_friction": float(ws[W_FRICTION]),
+        "E_damping": float(ws[W_DAMP]),
+        "W_external": float(ws[W_WORK]),
+    }
+    total = (e["E_kinetic"] + e["E_strain"] + e["E_cohesive"] + e["E_contact"]
+             + e["E_fracture"] + e["E_viscous"] + e["E_friction"] + e["E_damping"]
+             - e["W_external"])
+    scale = max(abs(e["W_external"]), e["E_strain"], e["E_kinetic"], 1e-300)
+    e["energy_balance_error"] = abs(total) / scale
+    internal = e["E_strain"] + e["E_cohesive"]
+    e["kinetic_to_internal"] = (ke_nodes / internal) if internal > 0 else 0.0
+    return e
+
+
+HISTORY_UNITS = {
+    "time": ("s", "simulated time"),
+    "wheel_displacement": ("mm", "wheel-centre travel since the start of rolling"),
+    "wheel_rotation": ("rad", "wheel rotation"),
+    "wheel_y": ("mm", "wheel-centre height above the undeformed rail top"),
+    "F_x": ("N", "tangential contact force on the wheel (+x), per mm thickness"),
+    "F_y": ("N", "normal contact force on the wheel (+y), per mm thickness"),
+    "M_z": ("N mm", "contact moment on the wheel about its centre"),
+    "mu": ("1", "adhesion enhancement F/N, positive when it helps the operation"),
+    "n_fragments": ("1", "fragments: triangles joined by intact cohesive elements"),
+    "mu_per_fragment": ("1", "mu divided by the current fragment count"),
+    "fraction_deleted": ("1", "share of cohesive elements deleted"),
+    "E_kinetic": ("mJ", "kinetic energy of nodes and wheel"),
+    "E_kinetic_particle": ("mJ", "kinetic energy of the particle"),
+    "E_kinetic_rail": ("mJ", "kinetic energy of the rail"),
+    "E_strain": ("mJ", "elastic strain energy of the triangles"),
+    "E_cohesive": ("mJ", "recoverable energy of the cohesive elements"),
+    "E_fracture": ("mJ", "fracture energy dissipated"),
+    "E_viscous": ("mJ", "bulk-viscosity dissipation"),
+    "E_contact": ("mJ", "penalty and stick energy stored in contact"),
+    "E_friction": ("mJ", "friction dissipation"),
+    "E_damping": ("mJ", "preload damping dissipation"),
+    "W_external": ("mJ", "work of the wheel drive and load"),
+    "energy_balance_error": ("1", "relative energy balance error"),
+    "kinetic_to_internal": ("1", "kinetic over internal energy of particle and rail"),
+    "max_penetration": ("mm", "largest contact penetration so far"),
+    "n_contacts": ("1", "active contacts"),
+}
+
+
+def record(setup: WheelRailSetup, st: ex.State, ws: np.ndarray, rows: list) -> dict:
+    """Append one history row (dict of floats) and return it."""
+    load = setup.wp.load
+    sign = 1.0 if (setup.case is None or setup.case.operation == "traction") else -1.0
+    if setup.case is None and setup.wp.slip_factor == 0.0:
+        sign = -1.0
+    n_frag, _ = fragments(setup)
+    mu = sign * ws[W_FX] / load
+    row = {
+        "time": st.time,
+        "wheel_displacement": float(ws[W_S]),
+        "wheel_rotation": float(ws[W_THETA]),
+        "wheel_y": float(ws[W_Y] - setup.wp.radius),
+        "F_x": float(ws[W_FX]),
+        "F_y": float(ws[W_FY]),
+        "M_z": float(ws[W_MZ]),
+        "mu": float(mu),
+        "n_fragments": float(n_frag),
+        "mu_per_fragment": float(mu / n_frag) if n_frag else float("nan"),
+        "fraction_deleted": float(st.deleted.mean()) if st.deleted.size else 0.0,
+        "max_penetration": float(ws[W_MAXPEN]),
+        "n_contacts": float(ws[W_NCONTACT]),
+    }
+    row.update(energies(setup, st, ws))
+    rows.append(row)
+    return row
+
+
+def snapshot(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
+    """Particle state for the figures (model order)."""
+    nr = setup.n_rail_nodes
+    _, labels = fragments(setup)
+    return {
+        "time": st.time,
+        "wheel_displacement": float(ws[W_S]),
+        "wheel_centre": np.array([ws[W_X], ws[W_Y]]),
+        "particle_x": st.x[nr:].copy(),
+        "cohesive_deleted": setup.solver.cohesive_in_model_order(st.deleted.copy())
+        if st.deleted.size else np.zeros(0, bool),
+        "fragment_id": labels,
+    }
+
+
+@dataclass
+class RunResult:
+    """What :func:`run` returns: the dataset, the preload summary and timings."""
+
+    dataset: object
+    preload: dict
+    wall_time_s: float
+    steps: int
+
+
+def settle_preload(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
+    """Run the preload phase; return the settled contact state.
+
+    Returns ``F_y`` residual, Hertz-fitted half-width ``a`` (mm) and peak pressure
+    ``p0`` (MPa) of the settled wheel-rail contact, and the wheel's sink (mm).
+    """
+    n = int(math.ceil(setup.wp.preload_time / setup.solver.dt))
+    advance(setup, st, ws, n, travel_end=np.inf)
+    xs, p = contact_pressure(setup, st, ws)
+    a, p0 = fit_hertz_profile(xs, p, float(ws[W_X]))
+    loaded = p > 0
+    return {
+        "steps": n,
+        "F_y": float(ws[W_FY]),
+        "load_residual": float(abs(ws[W_FY] - setup.wp.load) / setup.wp.load),
+        "half_width_mm": a,
+        "peak_pressure_MPa": p0,
+        "nodal_peak_pressure_MPa": float(p.max()),
+        "loaded_extent_mm": float(np.ptp(xs[loaded])) / 2 if loaded.any() else 0.0,
+        "wheel_sink_mm": float(setup.wp.radius - ws[W_Y]),
+        "wheel_vy_mm_s": float(ws[W_VY]),
+    }
+
+
+def run(setup: WheelRailSetup, travel: float | None = None, progress: bool = True,
+        output_interval: float | None = None, snapshot_interval: float | None = None,
+        attrs: dict | None = None) -> RunResult:
+    """Preload, then roll or slide the wheel over ``travel`` mm; record everything.
+
+    Parameters
+    ----------
+    travel : mm of travel after the preload (default: the config's).
+    progress : show a tqdm bar of the travel with an ETA.
+    output_interval, snapshot_interval : mm of travel between history rows and
+        between snapshots (defaults from the config's simulation block).
+    """
+    from tqdm import tqdm
+
+    from .run_output import run_dataset
+
+    t_start = _time.perf_counter()
+    sim = simulation_options(setup.config)
+    travel = float(travel if travel is not None else setup.config["wheel"]["travel"])
+    out_mm = float(output_interval or sim["output_interval"])
+    snap_mm = float(snapshot_interval or sim["snapshot_interval"])
+    sv = setup.solver
+    st = sv.initial_state()
+    ws = initial_wheel_state(setup)
+    rows: list[dict] = []
+    snaps: list[dict] = []
+    record(setup, st, ws, rows)
+    preload = settle_preload(setup, st, ws)
+    record(setup, st, ws, rows)
+    snaps.append(snapshot(setup, st, ws))
+    steps_per_out = max(1, int(round(out_mm / (setup.wp.speed * sv.dt))))
+    next_snap = snap_mm
+    bar = tqdm(total=travel, unit="mm", desc=setup.case.name if setup.case else "no particle",
+               disable=not progress, bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} mm "
+               "[{elapsed}<{remaining}]")
+    done = False
+    while not done:
+        s0 = ws[W_S]
+        _, done = advance(setup, st, ws, steps_per_out, travel_end=travel)
+        row = record(setup, st, ws, rows)
+        bar.update(min(ws[W_S], travel) - min(s0, travel))
+        if not np.isfinite(row["F_x"]) or not np.isfinite(st.x).all():
+            raise FloatingPointError(
+                f"non-finite state at step {st.step}, t = {st.time:.6g} s, "
+                f"wheel travel {ws[W_S]:.3f} mm")
+        if ws[W_S] >= next_snap - 1e-9 or done:
+            snaps.append(snapshot(setup, st, ws))
+            next_snap += snap_mm
+    bar.close()
+    wall = _time.perf_counter() - t_start
+    n_frag, _ = fragments(setup)
+    info = {
+        "case": setup.case.name if setup.case else "no_particle",
+        "study": setup.case.study if setup.case else "none",
+        "label": setup.case.label if setup.case else "none",
+        "operation": setup.case.operation if setup.case else
+        ("traction" if setup.wp.slip_factor else "braking"),
+        "n_particles": len(setup.case.particles) if setup.case else 0,
+        "n_triangles": int(setup.particle_triangles.shape[0]),
+        "n_cohesive": setup.particle_cohesive,
+        "n_rail_triangles": setup.n_rail_triangles,
+        "wheel_load_N": setup.wp.load,
+        "dt_s": sv.dt,
+        "dt_contact_s": setup.dt_contact,
+        "added_mass_percent": setup.added_mass_percent,
+        "steps": st.step,
+        "wall_time_s": wall,
+        "config_hash": config_hash(setup.config),
+        "preload_half_width_mm": preload["half_width_mm"],
+        "preload_peak_pressure_MPa": preload["peak_pressure_MPa"],
+        "preload_load_residual": preload["load_residual"],
+        "final_fragments": n_frag,
+    }
+    info.update(attrs or {})
+    ds = run_dataset(rows, snaps, HISTORY_UNITS, info,
+                     setup.particle_triangles - setup.n_rail_nodes)
+    return RunResult(ds, preload, wall, st.step)
