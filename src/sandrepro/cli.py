@@ -128,6 +128,87 @@ def cmd_mesh(args) -> int:
     return _emit_mesh(mesh, args, config)
 
 
+def _parse_value(text: str, key: str):
+    """A number if ``text`` reads as one (``1e-5`` included), else YAML."""
+    import yaml
+
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        raise UserError(f"--set {key}: cannot parse value {text!r}") from None
+
+
+def apply_overrides(config: dict, items: list[str]) -> dict:
+    """Apply ``--set key=value`` items to a config and validate the result.
+
+    ``key`` is a dotted path (``wheel.travel``) or a bare name found in exactly one
+    block (``travel`` -> ``wheel.travel``); values are parsed as YAML.
+    """
+    import copy
+
+    from . import config as cfg
+
+    out = copy.deepcopy(config)
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise UserError(f"--set expects key=value, got {item!r}")
+        path = key.split(".")
+        if len(path) == 1:
+            owners = [b for b, v in out.items() if isinstance(v, dict) and key in v]
+            if len(owners) != 1:
+                where = f"found in {', '.join(owners)}" if owners else "not found in any block"
+                raise UserError(f"--set {key}: ambiguous or unknown key ({where}); use block.key")
+            path = [owners[0], key]
+        node = out
+        for p in path[:-1]:
+            if not isinstance(node.get(p), dict):
+                raise UserError(f"--set {key}: no config block {p!r}")
+            node = node[p]
+        node[path[-1]] = _parse_value(text, key)
+    return cfg.validate(out)
+
+
+def cmd_run(args) -> int:
+    from . import wheel_rail
+    from .config import get_case
+    from .run_output import write_netcdf
+
+    config = apply_overrides(_load_config(args.config), args.set or [])
+    case = get_case(config, args.case)
+    out = Path(args.output or f"results/runs/{case.name}.nc")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    _check_writable(out)
+    setup = wheel_rail.build(config, case)
+    print(
+        f"{case.name}: {setup.solver.model.n_triangles} triangles "
+        f"({setup.particle_triangles.shape[0]} particle), {setup.particle_cohesive} cohesive, "
+        f"dt {setup.solver.dt:.3g} s, added mass {setup.added_mass_percent:.2f} %",
+        file=sys.stderr,
+    )
+    result = wheel_rail.run(setup, progress=not args.no_progress)
+    write_netcdf(result.dataset, out)
+    ds = result.dataset
+    summary = {
+        "case": case.name,
+        "output": str(out),
+        "wall_time_s": round(result.wall_time_s, 2),
+        "steps": result.steps,
+        "peak_mu": float(ds["mu"].max()),
+        "final_fragments": int(ds.attrs["final_fragments"]),
+        "max_penetration_mm": float(ds["max_penetration"].max()),
+        "max_energy_balance_error": float(ds["energy_balance_error"].max()),
+        "preload": result.preload,
+    }
+    print(json.dumps(summary, indent=None if args.json else 2))
+    return 0
+
+
 def cmd_verify(args) -> int:
     from . import verify
 
@@ -171,6 +252,15 @@ def build_parser() -> argparse.ArgumentParser:
         m.add_argument("--json", action="store_true", help="print counts as JSON")
         m.add_argument("-o", "--output", help="write the mesh (.vtu, or .inp for particles)")
         m.set_defaults(func=cmd_mesh)
+
+    s = sub.add_parser("run", help="run one paper case (wheel over particle on rail)")
+    s.add_argument("case", help="case name, e.g. size_1.00mm_braking")
+    s.add_argument("-o", "--output", help="netCDF file (default results/runs/CASE.nc)")
+    s.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a config value, e.g. travel=5 or simulation.wheel_speed=1e4")
+    s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    s.add_argument("--json", action="store_true", help="one-line JSON summary")
+    s.set_defaults(func=cmd_run)
 
     s = sub.add_parser("verify", help="run verification cases")
     s.add_argument("names", nargs="*", help="cases to run (default: all)")

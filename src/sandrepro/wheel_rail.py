@@ -25,9 +25,10 @@ Contact (:mod:`sandrepro.contact`)
 * wheel - rail top nodes: frictionless penalty; wheel - particle nodes: Coulomb mu;
 * node-to-segment (two-pass) between particle and rail and among fragments, with the
   faces of deleted cohesive elements switched on as they appear;
-* nodal penalty ``k_i = factor E_i / h_i * l_i`` with the node's material modulus
-  ``E_i``, local element size ``h_i`` and tributary length ``l_i`` of its active
-  surface segments (so ``delta / h = p / (factor E)``); stick stiffness ``kt = k``.
+* nodal penalty ``k_i = factor E_c / h * l_i`` with ``E_c`` the softer modulus
+  (quartz), ``h`` the particle element size and ``l_i`` the node's tributary length
+  of active surface segments, so a pressure ``p`` penetrates ``h p / (factor E_c)``;
+  stick stiffness ``kt = k``.
 
 Results
 -------
@@ -312,9 +313,11 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     # contact coefficients: k_i = factor E_i / h_ref * l_i
     factor = float(sim["penalty_factor"])
     h_ref = float(config["mesh"]["element_size"])
-    E_node = np.full(n, mat_r["E"])
-    E_node[nr:] = mat_p["E"]
-    coef = factor * E_node / h_ref
+    # one pressure penalty for every node, from the softer material: a node-segment
+    # pair acts with the slave's stiffness on the master's nodes, so a stiffer rail
+    # node would overload the light particle nodes
+    e_contact = min(mat_r["E"], mat_p["E"]) if pm is not None else mat_r["E"]
+    coef = np.full(n, factor * e_contact / h_ref)
     rho = np.array([mat_r["density"], mat_p["density"]])
     target = sim.get("mass_scaling_dt")
     safety = float(sim["safety"])
