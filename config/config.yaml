@@ -52,7 +52,8 @@ simulation:                   # open choices of the explicit run (docs/wheel_rai
   mass_scaling_dt: 2.0e-8     # s, target increment of fixed mass scaling (null: none)
   safety: 0.8                 # on the stable increment
   bulk_viscosity: [0.06, 1.2] # Abaqus defaults (linear, quadratic)
-  penalty_factor: 2.0         # contact penalty factor * E / element size
+  penalty_factor: 2.0         # wheel contact penalty: factor * E / element size
+  segment_penalty_factor: 1.0 # fragment and rail contact penalty: factor * cohesive k_n
   contact_capture: 0.03       # mm, deepest penetration a node-segment pair is taken at
   contact_skin: 0.02          # mm, Verlet skin of the contact search
   output_interval: 0.25       # mm of travel between history rows

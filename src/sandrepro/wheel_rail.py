@@ -25,10 +25,17 @@ Contact (:mod:`sandrepro.contact`)
 * wheel - rail top nodes: frictionless penalty; wheel - particle nodes: Coulomb mu;
 * node-to-segment (two-pass) between particle and rail and among fragments, with the
   faces of deleted cohesive elements switched on as they appear;
-* nodal penalty ``k_i = factor E_c / h * l_i`` with ``E_c`` the softer modulus
-  (quartz), ``h`` the particle element size and ``l_i`` the node's tributary length
-  of active surface segments, so a pressure ``p`` penetrates ``h p / (factor E_c)``;
-  stick stiffness ``kt = k``.
+* wheel contact: nodal penalty ``k_i = factor E_c / h * l_i`` with ``E_c`` the
+  softer modulus (quartz), ``h`` the particle element size and ``l_i`` the node's
+  tributary length of active surface segments, so a pressure ``p`` penetrates
+  ``h p / (factor E_c)``; stick stiffness ``kt = k``;
+* node-to-segment contact (fragments, rail): ``k_i = f_s k_n l_i`` with the cohesive
+  normal stiffness ``k_n`` (N/mm^3, ``f_s = segment_penalty_factor``, default 1). A
+  cohesive element deleted under compression leaves its faces overlapping by
+  ``t_n / k_n``; with the same pressure penalty the contact takes over that load
+  unchanged. A stiffer penalty releases ``(k_c / k_n - 1) t_n^2 / (2 k_n)`` per unit
+  area at each deletion and throws the light fragments about (seen: 1e5 mm/s at
+  ``k_c = 20 k_n``). The price is penetrations up to ``p / k_n`` (0.016 mm at 1 GPa).
 
 Results
 -------
@@ -61,13 +68,18 @@ W_WORK, W_DAMP, W_FRICTION, W_MAXPEN, W_NCONTACT, W_REBUILDS, W_E_PEN, W_E_STICK
 W_P_DX, W_P_DTH, W_P_DY, W_P_FX0, W_P_MZ0, W_P_L0, W_P_L1, W_P_REBUILD = range(18, 26)
 W_PENDING, W_SIZE = 26, 27
 
+#: Contacts a node may carry at once (wheel and two segments) in the stable-increment
+#: estimate of the contact springs.
+CONTACT_MULTIPLICITY = 3.0
+
 WheelParams = namedtuple(
     "WheelParams",
     "radius mass load load_ramp_time preload_time accel_time speed slip_factor damping",
 )
 ContactData = namedtuple(
     "ContactData",
-    "wheel_nodes coef_node k_node kt_node mu_node l_trib slip_wheel slip_seg "
+    "wheel_nodes coef_node k_node kt_node coef_seg k_seg kt_seg mu_node l_trib slip_wheel "
+    "slip_seg "
     "seg_nodes seg_active seg_excl seg_class seg_cohesive node_class contact_on mu_matrix "
     "node_group coh_alive capture ext_tol skin cell_size "
     "node_mark cell_start cell_fill cell_items seg_list seg_geom node_normal slave_nodes "
@@ -102,6 +114,8 @@ def refresh_surfaces(x, coh_conn, deleted, cd):
     for i in range(cd.k_node.shape[0]):
         cd.k_node[i] = cd.coef_node[i] * cd.l_trib[i]
         cd.kt_node[i] = cd.k_node[i]
+        cd.k_seg[i] = cd.coef_seg[i] * cd.l_trib[i]
+        cd.kt_seg[i] = cd.k_seg[i]
 
 
 @numba.njit(cache=True)
@@ -118,7 +132,7 @@ def finish_step(dt, st, acc, ws, wp, cd, mass):
     # node-to-segment first: on overflow nothing has been added yet
     pen_s, n_s, rebuilt, e_ps, e_ss, d_s = ct.segment_contact_step(
         st.x, st.v, dt, cd.seg_nodes, cd.seg_active, cd.seg_excl, cd.seg_class,
-        cd.node_class, cd.contact_on, cd.mu_matrix, cd.node_group, cd.k_node, cd.kt_node,
+        cd.node_class, cd.contact_on, cd.mu_matrix, cd.node_group, cd.k_seg, cd.kt_seg,
         cd.capture, cd.ext_tol, cd.skin, cd.cell_size, rebuild, cd.node_mark,
         cd.cell_start, cd.cell_fill, cd.cell_items, cd.seg_list, cd.seg_geom,
         cd.node_normal, cd.slave_nodes, cd.pair_ptr, cd.pair_seg, cd.x_ref, cd.meta,
@@ -330,7 +344,8 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     ct.tributary_lengths(nodes, rail_seg.nodes, np.ones(rail_seg.n, np.bool_), l_max)
     if pm is not None:
         l_max[nr:] = _max_tributary(nodes[nr:], pm.triangles)
-    k_max = coef * l_max
+    # a node can press the wheel and two segments at once: size for that many springs
+    k_max = CONTACT_MULTIPLICITY * coef * l_max
     material_rows, mat_id = _contact_mass_scaling(
         np.array([[mat_r["E"], mat_r["nu"], rho[0]], [mat_p["E"], mat_p["nu"], rho[1]]]),
         mat_id, tri, base_mass, k_max, target, safety)
@@ -374,8 +389,11 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     skin = float(sim["contact_skin"])
     ext_tol = float(sim.get("contact_ext_tol", 0.25 * h_ref))
     coh_conn = solver.coh.conn
+    # node-to-segment penalty: the cohesive normal stiffness (N/mm^3), so a face's
+    # normal compression carries on unchanged when its cohesive element is deleted
+    coef_seg = np.full(n, float(config["cohesive"]["k_n"]) * float(sim["segment_penalty_factor"]))
     cd = ContactData(
-        wheel_nodes, coef, np.zeros(n), np.zeros(n), mu_node, np.zeros(n), np.zeros((n, 2)),
+        wheel_nodes, coef, np.zeros(n), np.zeros(n), coef_seg, np.zeros(n), np.zeros(n), mu_node, np.zeros(n), np.zeros((n, 2)),
         np.zeros((n, 2)), seg.nodes, seg.active(), seg.excl, seg.cls, seg.cohesive,
         node_class, contact_on, mu_matrix, np.arange(n, dtype=np.int64),
         np.ones(coh.shape[0], np.bool_), capture, ext_tol, skin, 0.0,
