@@ -68,6 +68,9 @@ W_WORK, W_DAMP, W_FRICTION, W_MAXPEN, W_NCONTACT, W_REBUILDS, W_E_PEN, W_E_STICK
 W_P_DX, W_P_DTH, W_P_DY, W_P_FX0, W_P_MZ0, W_P_L0, W_P_L1, W_P_REBUILD = range(18, 26)
 W_PENDING, W_SIZE = 26, 27
 
+#: How many times the preload may be extended by its base time to settle.
+MAX_PRELOAD_EXTENSIONS = 5
+
 #: Contacts a node may carry at once (wheel and two segments) in the stable-increment
 #: estimate of the contact springs.
 CONTACT_MULTIPLICITY = 3.0
@@ -78,10 +81,10 @@ WheelParams = namedtuple(
 )
 ContactData = namedtuple(
     "ContactData",
-    "wheel_nodes coef_node k_node kt_node coef_seg k_seg kt_seg mu_node l_trib slip_wheel "
+    "wheel_nodes coef_node k_node kt_node coef_seg k_seg kt_seg k_scale mu_node l_trib slip_wheel "
     "slip_seg "
     "seg_nodes seg_active seg_excl seg_class seg_cohesive node_class contact_on mu_matrix "
-    "node_group coh_alive capture ext_tol skin cell_size "
+    "node_group glue coh_alive capture ext_tol skin cell_size "
     "node_mark cell_start cell_fill cell_items seg_list seg_geom node_normal slave_nodes "
     "pair_ptr pair_seg x_ref meta fmeta",
 )
@@ -104,18 +107,83 @@ def wheel_kinematics(t, wp):
 
 
 @numba.njit(cache=True)
-def refresh_surfaces(x, coh_conn, deleted, cd):
-    """After deletions: activate the exposed faces, regroup glued nodes, update penalties."""
+def refresh_surfaces(x, coh_conn, deleted, cd, k_n=0.0, thickness=1.0):
+    """After deletions: activate the exposed faces, regroup glued nodes, update penalties.
+
+    The node copies of a cohesive element deleted now (``deleted`` but still alive
+    in ``cd.coh_alive``) get a soft node-to-segment penalty: each of the two passes
+    carries ``k_n w / 2`` (``w`` = half the element's length times the thickness),
+    so that the two passes together take over exactly the compression the element
+    carried at its node pair (``k_n w``). ``cd.k_scale`` holds that reduction
+    (``<= 1``); the contact kernel restores it to 1 as soon as the node is out of
+    contact, where a change of stiffness does no work. ``k_n <= 0`` takes
+    ``cd.coef_seg`` for ``k_n``.
+    """
+    n = cd.k_seg.shape[0]
+    # absolute soft stiffness held so far (kt_seg as scratch)
+    for i in range(n):
+        cd.kt_seg[i] = cd.k_seg[i] * cd.k_scale[i] if cd.k_scale[i] < 1.0 else 0.0
+    for e in range(coh_conn.shape[0]):
+        if deleted[e] and cd.coh_alive[e]:
+            i1 = coh_conn[e, 0]
+            i2 = coh_conn[e, 1]
+            i3 = coh_conn[e, 2]
+            i4 = coh_conn[e, 3]
+            tx = 0.5 * (x[i2, 0] + x[i3, 0] - x[i1, 0] - x[i4, 0])
+            ty = 0.5 * (x[i2, 1] + x[i3, 1] - x[i1, 1] - x[i4, 1])
+            w = 0.5 * math.sqrt(tx * tx + ty * ty) * thickness
+            for i in (i1, i2, i3, i4):
+                kn = k_n if k_n > 0.0 else cd.coef_seg[i]
+                cd.kt_seg[i] += 0.5 * kn * w
+                cd.k_scale[i] = -1.0
     for e in range(coh_conn.shape[0]):
         cd.coh_alive[e] = not deleted[e]
     ct.update_segment_active(cd.seg_cohesive, cd.coh_alive, cd.seg_active)
     ct.glue_groups(coh_conn, cd.coh_alive, cd.node_group)
+    ct.glue_partners(coh_conn, cd.coh_alive, cd.glue)
     ct.tributary_lengths(x, cd.seg_nodes, cd.seg_active, cd.l_trib)
-    for i in range(cd.k_node.shape[0]):
+    for i in range(n):
         cd.k_node[i] = cd.coef_node[i] * cd.l_trib[i]
         cd.kt_node[i] = cd.k_node[i]
         cd.k_seg[i] = cd.coef_seg[i] * cd.l_trib[i]
+        if cd.k_scale[i] < 1.0:
+            soft = cd.kt_seg[i]
+            cd.k_scale[i] = min(1.0, soft / cd.k_seg[i]) if cd.k_seg[i] > 0.0 else 1.0
         cd.kt_seg[i] = cd.k_seg[i]
+
+
+@numba.njit(cache=True)
+def hand_over_compression(x, coh_conn, deleted, coh_alive, dissipated, k_n, thickness):
+    """Book the compression energy of elements deleted now as handed over, not dissipated.
+
+    The cohesive kernel adds an element's recoverable energy to its dissipation when
+    it deletes it; the compressive part ``k_n <-d_n>^2 w / 2`` at each node pair is
+    taken over by the contact penalty of the faces (:func:`refresh_surfaces`), which
+    stores it again, so it is taken back out of ``dissipated`` here. Returns the
+    energy handed over (mJ).
+    """
+    total = 0.0
+    for e in range(coh_conn.shape[0]):
+        if not (deleted[e] and coh_alive[e]):
+            continue
+        i1 = coh_conn[e, 0]
+        i2 = coh_conn[e, 1]
+        i3 = coh_conn[e, 2]
+        i4 = coh_conn[e, 3]
+        tx = 0.5 * (x[i2, 0] + x[i3, 0] - x[i1, 0] - x[i4, 0])
+        ty = 0.5 * (x[i2, 1] + x[i3, 1] - x[i1, 1] - x[i4, 1])
+        length = math.sqrt(tx * tx + ty * ty)
+        if length <= 0.0:
+            continue
+        nx = -ty / length
+        ny = tx / length
+        dn1 = min((x[i4, 0] - x[i1, 0]) * nx + (x[i4, 1] - x[i1, 1]) * ny, 0.0)
+        dn2 = min((x[i3, 0] - x[i2, 0]) * nx + (x[i3, 1] - x[i2, 1]) * ny, 0.0)
+        ee = 0.5 * k_n * 0.5 * length * thickness * (dn1 * dn1 + dn2 * dn2)
+        ee = min(ee, dissipated[e])
+        dissipated[e] -= ee
+        total += ee
+    return total
 
 
 @numba.njit(cache=True)
@@ -132,7 +200,7 @@ def finish_step(dt, st, acc, ws, wp, cd, mass):
     # node-to-segment first: on overflow nothing has been added yet
     pen_s, n_s, rebuilt, e_ps, e_ss, d_s = ct.segment_contact_step(
         st.x, st.v, dt, cd.seg_nodes, cd.seg_active, cd.seg_excl, cd.seg_class,
-        cd.node_class, cd.contact_on, cd.mu_matrix, cd.node_group, cd.k_seg, cd.kt_seg,
+        cd.node_class, cd.contact_on, cd.mu_matrix, cd.glue, cd.k_seg, cd.kt_seg, cd.k_scale,
         cd.capture, cd.ext_tol, cd.skin, cd.cell_size, rebuild, cd.node_mark,
         cd.cell_start, cd.cell_fill, cd.cell_items, cd.seg_list, cd.seg_geom,
         cd.node_normal, cd.slave_nodes, cd.pair_ptr, cd.pair_seg, cd.x_ref, cd.meta,
@@ -207,7 +275,10 @@ def start_step(dt, bulk, coh, pl, st, acc, ws, wp, cd):
     acc[ex.ACC_E_VISC] += ex._forces(bulk, coh, pl, st, acc, dt)
     ws[W_P_REBUILD] = 0.0
     if acc[ex.ACC_N_DELETED] != n_del0:
-        refresh_surfaces(st.x, coh.conn, st.deleted, cd)
+        k_n = coh.params[0, 0]
+        thick = coh.params[0, 7]
+        hand_over_compression(st.x, coh.conn, st.deleted, cd.coh_alive, st.dissipated, k_n, thick)
+        refresh_surfaces(st.x, coh.conn, st.deleted, cd, k_n, thick)
         ws[W_P_REBUILD] = 1.0
     ws[W_PENDING] = 1.0
 
@@ -393,10 +464,11 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     # normal compression carries on unchanged when its cohesive element is deleted
     coef_seg = np.full(n, float(config["cohesive"]["k_n"]) * float(sim["segment_penalty_factor"]))
     cd = ContactData(
-        wheel_nodes, coef, np.zeros(n), np.zeros(n), coef_seg, np.zeros(n), np.zeros(n), mu_node, np.zeros(n), np.zeros((n, 2)),
+        wheel_nodes, coef, np.zeros(n), np.zeros(n), coef_seg, np.zeros(n), np.zeros(n),
+        np.ones(n), mu_node, np.zeros(n), np.zeros((n, 2)),
         np.zeros((n, 2)), seg.nodes, seg.active(), seg.excl, seg.cls, seg.cohesive,
         node_class, contact_on, mu_matrix, np.arange(n, dtype=np.int64),
-        np.ones(coh.shape[0], np.bool_), capture, ext_tol, skin, 0.0,
+        np.full((n, 2), -1, np.int64), np.ones(coh.shape[0], np.bool_), capture, ext_tol, skin, 0.0,
         work.node_mark, work.cell_start, work.cell_fill, work.cell_items, work.seg_list,
         work.seg_geom, work.node_normal, work.slave_nodes, work.pair_ptr, work.pair_seg,
         work.x_ref, work.meta, work.fmeta,
@@ -677,13 +749,25 @@ def settle_preload(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
     Returns ``F_y`` residual, Hertz-fitted half-width ``a`` (mm) and peak pressure
     ``p0`` (MPa) of the settled wheel-rail contact, and the wheel's sink (mm).
     """
-    n = int(math.ceil(setup.wp.preload_time / setup.solver.dt))
-    advance(setup, st, ws, n, travel_end=np.inf)
+    tol = float(simulation_options(setup.config).get("preload_tolerance", 2e-3))
+    base = setup.wp.preload_time
+    n = 0
+    for _ in range(MAX_PRELOAD_EXTENSIONS + 1):
+        todo = int(math.ceil((setup.wp.preload_time - st.time) / setup.solver.dt))
+        advance(setup, st, ws, todo, travel_end=np.inf)
+        n += todo
+        settled = abs(ws[W_FY] - setup.wp.load) / setup.wp.load < tol
+        if settled:
+            break
+        # not settled yet: hold the load and the damping for another base period
+        setup.wp = setup.wp._replace(preload_time=setup.wp.preload_time + base)
     xs, p = contact_pressure(setup, st, ws)
     a, p0 = fit_hertz_profile(xs, p, float(ws[W_X]))
     loaded = p > 0
     return {
         "steps": n,
+        "preload_time_s": setup.wp.preload_time,
+        "settled": bool(settled),
         "F_y": float(ws[W_FY]),
         "load_residual": float(abs(ws[W_FY] - setup.wp.load) / setup.wp.load),
         "half_width_mm": a,

@@ -93,6 +93,7 @@ properties:
       accel_time: {type: number, minimum: 0, default: 1.0e-4, description: "s, smooth speed ramp"}
       wheel_mass: {type: number, exclusiveMinimum: 0, default: 1.0e-4, description: "t"}
       preload_time: {type: number, exclusiveMinimum: 0, default: 3.0e-4, description: "s"}
+      preload_tolerance: {type: number, exclusiveMinimum: 0, default: 2.0e-3, description: "settled when |F_y - N| / N is below it"}
       load_ramp_time: {type: number, minimum: 0, default: 1.5e-4, description: "s"}
       preload_damping: {type: number, minimum: 0, default: 1.0e+5, description: "1/s, mass-proportional, preload only"}
       mass_scaling_dt:

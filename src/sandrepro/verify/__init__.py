@@ -16,7 +16,12 @@ from collections.abc import Callable
 CASES: dict[str, Callable[..., dict]] = {}
 
 # Modules that define cases; imported on first use so the CLI starts fast.
-_CASE_MODULES = ("sandrepro.verify.bulk", "sandrepro.verify.cohesive", "sandrepro.verify.fracture")
+_CASE_MODULES = (
+    "sandrepro.verify.bulk",
+    "sandrepro.verify.cohesive",
+    "sandrepro.verify.fracture",
+    "sandrepro.verify.wheel_rail_cases",
+)
 
 
 def register(name: str):
