@@ -20,6 +20,7 @@ wheel:
   load: 60000.0               # N per mm thickness (60 kN, plane strain, 1 mm)
   travel: 110.0               # mm of wheel-centre travel
   slip_rotation: 0.242        # rad over the travel under traction (10 % slip)
+  slip_reference_travel: 110.0  # mm over which slip_rotation turns (kept when a run is shorter)
 
 rail:
   depth: 50.0                 # mm, encastre bottom

@@ -8,8 +8,9 @@ Wheel (rigid analytic circle, radius R, reference point at its centre)
 * x prescribed: at rest through the preload, then ``x_c = v D(t - t_pre)`` with the
   smooth-step integral ``D`` (speed ramp over ``accel_time``);
 * rotation prescribed: traction ``theta = -slip_factor * s / R`` with
-  ``slip_factor = slip_rotation R / travel`` (1.1 for the paper's 0.242 rad over
-  110 mm: the rim turns 10 % faster than rolling); braking ``theta = 0``;
+  ``slip_factor = slip_rotation R / slip_reference_travel`` (1.1 for the paper's
+  0.242 rad over 110 mm: the rim turns 10 % faster than rolling; a shorter run keeps
+  the ratio); braking ``theta = 0``;
 * y free: ``m_w a_y = F_y(contact) - N(t)`` with the load ``N`` ramped on (smooth
   step over ``load_ramp_time``) during the preload.
 
@@ -67,6 +68,9 @@ W_X, W_Y, W_VY, W_THETA, W_FX, W_FY, W_MZ, W_S, W_OMEGA, W_VX = range(10)
 W_WORK, W_DAMP, W_FRICTION, W_MAXPEN, W_NCONTACT, W_REBUILDS, W_E_PEN, W_E_STICK = range(10, 18)
 W_P_DX, W_P_DTH, W_P_DY, W_P_FX0, W_P_MZ0, W_P_L0, W_P_L1, W_P_REBUILD = range(18, 26)
 W_PENDING, W_SIZE = 26, 27
+
+#: Energies below this (mJ) count as nothing loaded yet (no balance error).
+ENERGY_FLOOR = 1e-9
 
 #: How many times the preload may be extended by its base time to settle.
 MAX_PRELOAD_EXTENSIONS = 5
@@ -475,7 +479,8 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     )
     refresh_surfaces(nodes, coh_conn, np.zeros(coh.shape[0], np.bool_), cd)
     w = config["wheel"]
-    slip_factor = w["slip_rotation"] * w["radius"] / w["travel"] if operation == "traction" else 0.0
+    ref = w.get("slip_reference_travel", 110.0)
+    slip_factor = w["slip_rotation"] * w["radius"] / ref if operation == "traction" else 0.0
     wp = WheelParams(
         float(w["radius"]), float(sim["wheel_mass"]), float(w["load"]),
         float(sim["load_ramp_time"]), float(sim["preload_time"]), float(sim["accel_time"]),
@@ -653,8 +658,9 @@ def energies(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
     total = (e["E_kinetic"] + e["E_strain"] + e["E_cohesive"] + e["E_contact"]
              + e["E_fracture"] + e["E_viscous"] + e["E_friction"] + e["E_damping"]
              - e["W_external"])
-    scale = max(abs(e["W_external"]), e["E_strain"], e["E_kinetic"], 1e-300)
-    e["energy_balance_error"] = abs(total) / scale
+    scale = max(abs(e["W_external"]), e["E_strain"], e["E_kinetic"])
+    # nothing loaded yet (t = 0): no error to speak of
+    e["energy_balance_error"] = abs(total) / scale if scale > ENERGY_FLOOR else 0.0
     internal = e["E_strain"] + e["E_cohesive"]
     e["kinetic_to_internal"] = (ke_nodes / internal) if internal > 0 else 0.0
     return e

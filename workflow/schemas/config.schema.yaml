@@ -48,7 +48,8 @@ properties:
       radius: {type: number, exclusiveMinimum: 0, description: "mm"}
       load: {type: number, exclusiveMinimum: 0, description: "N per mm thickness"}
       travel: {type: number, exclusiveMinimum: 0, description: "mm"}
-      slip_rotation: {type: number, minimum: 0, description: "rad over the travel (traction)"}
+      slip_rotation: {type: number, minimum: 0, description: "rad over slip_reference_travel (traction)"}
+      slip_reference_travel: {type: number, exclusiveMinimum: 0, default: 110.0, description: "mm over which slip_rotation turns (the paper's travel); a shorter run keeps the same slip ratio"}
 
   rail:
     type: object

@@ -1,0 +1,97 @@
+"""Wheel-rail model: Hertz preload, energy balance, the run without a particle, run files."""
+
+import math
+
+import numpy as np
+import pytest
+
+from sandrepro import wheel_rail as wr
+from sandrepro.verify.wheel_rail_cases import _config
+
+# A coarse, short rail that settles in a few seconds (the paper config is in verify).
+COARSE = {
+    "rail.x_min": -40.0, "rail.x_max": 40.0, "rail.fine_x_min": 20.0, "rail.fine_x_max": 30.0,
+    "rail.fine_size": 0.5, "rail.surface_size": 0.5, "rail.depth_size": 8.0,
+    "rail.grading_distance": 10.0, "simulation.preload_time": 1.5e-4,
+    "simulation.load_ramp_time": 7.5e-5,
+}
+
+
+def test_hertz_formula_matches_model_md():
+    a, p0 = wr.hertz_line_contact(60000.0, 500.0, 210000.0, 0.30)
+    assert a == pytest.approx(12.87, abs=0.01)  # MODEL.md: 12.87 mm
+    assert p0 == pytest.approx(2970.0, rel=0.002)  # MODEL.md: 2.97 GPa
+    assert 2 * 60000.0 / (math.pi * a) == pytest.approx(p0)
+
+
+def test_hertz_profile_fit_recovers_an_exact_profile():
+    xs = np.linspace(-20, 20, 81)
+    p = 3000.0 * np.sqrt(np.clip(1 - (xs / 12.0) ** 2, 0, None))
+    a, p0 = wr.fit_hertz_profile(xs, p, 0.0)
+    assert a == pytest.approx(12.0, rel=2e-3) and p0 == pytest.approx(3000.0, rel=2e-3)
+
+
+@pytest.fixture(scope="module")
+def settled():
+    cfg = _config(COARSE)
+    setup = wr.build(cfg, None, "braking")
+    st = setup.solver.initial_state()
+    ws = wr.initial_wheel_state(setup)
+    pre = wr.settle_preload(setup, st, ws)
+    return setup, st, ws, pre
+
+
+def test_preload_settles_to_the_wheel_load(settled):
+    setup, st, ws, pre = settled
+    assert pre["settled"] and pre["load_residual"] < 2e-3
+    assert abs(pre["wheel_vy_mm_s"]) < 50.0  # wheel nearly at rest (1 mm/s ~ 1e-5 mm/step)
+
+
+def test_preload_contact_is_hertz_like_on_the_short_rail(settled):
+    # The 50 mm rail on a fixed base is stiffer than a half-space: narrower, higher
+    # (the half-space comparison within 5 % is `sandrepro verify hertz`).
+    _, _, _, pre = settled
+    a, p0 = wr.hertz_line_contact(60000.0, 500.0, 210000.0, 0.30)
+    assert 0.85 * a < pre["half_width_mm"] < a
+    assert p0 < pre["peak_pressure_MPa"] < 1.15 * p0
+
+
+def test_preload_energy_balance_closes(settled):
+    setup, st, ws, _ = settled
+    e = wr.energies(setup, st, ws)
+    assert e["energy_balance_error"] < 1e-4
+    assert e["E_damping"] > 0 and e["W_external"] > 0
+
+
+def test_wheel_contact_penetration_is_a_small_fraction_of_the_element(settled):
+    _, _, ws, _ = settled
+    assert ws[wr.W_MAXPEN] < 0.05 * 0.1  # 5 % of the 0.1 mm particle element
+
+
+@pytest.mark.parametrize("operation", ["traction", "braking"])
+def test_short_run_without_particle_has_no_adhesion(operation, tmp_path):
+    from sandrepro.run_output import write_netcdf
+
+    cfg = _config({**COARSE, "wheel.travel": 1.0, "simulation.output_interval": 0.25,
+                   "simulation.wheel_speed": 40000.0})
+    setup = wr.build(cfg, None, operation)
+    res = wr.run(setup, travel=1.0, progress=False)
+    ds = res.dataset
+    rolling = ds["wheel_displacement"].values > 0
+    assert ds["wheel_displacement"].values[-1] >= 1.0
+    assert np.abs(ds["mu"].values[rolling]).max() < 0.002  # frictionless wheel-rail
+    assert ds["energy_balance_error"].max() < 1e-3
+    if operation == "traction":
+        s_end = ds["wheel_displacement"].values[-1]
+        assert ds["wheel_rotation"].values[-1] == pytest.approx(-0.242 * s_end / 110.0, rel=1e-9)
+    else:
+        assert ds["wheel_rotation"].values[-1] == 0.0
+    for name in ("mu", "F_x", "E_kinetic", "max_penetration"):
+        assert "units" in ds[name].attrs
+    path = tmp_path / "run.nc"
+    write_netcdf(ds, path)
+    import xarray as xr
+
+    back = xr.open_dataset(path)
+    xr.testing.assert_allclose(back["mu"], ds["mu"])
+    back.close()
