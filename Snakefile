@@ -7,6 +7,8 @@ configfile: "config/config.yaml"
 include: "workflow/rules/common.smk"
 include: "workflow/rules/mesh.smk"
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/simulate.smk"
+include: "workflow/rules/analysis.smk"
 
 
 rule all:

@@ -78,3 +78,11 @@ def test_slurm_profile_dry_run_plans_every_job(root, tmp_path):
     assert out.returncode == 0, out.stdout + out.stderr
     assert "This was a dry-run" in out.stdout
     assert "mesh_case" in out.stdout
+
+
+def test_report_dag_covers_every_stage_on_the_quick_config(root, tmp_path):
+    _copy_workflow(root, tmp_path)
+    out = _snakemake("-n", "report", "--configfile", "config/quick.yaml", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout + out.stderr
+    for rule in ("simulate", "aggregate", "claims", "figure_study", "report", "warm_numba"):
+        assert rule in out.stdout, rule

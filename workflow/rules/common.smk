@@ -29,9 +29,15 @@ def mesh_params():
 
 
 def all_targets():
+    """Default targets: every mesh and the figures that need no run.
+
+    The runs, datasets, the run-based figures and the report are built by
+    ``snakemake --cores 2 report`` (or a figure name) until crushing is stable
+    (README, Status).
+    """
     return [
-        "results/figures/fig03.png",
-        "results/figures/fig03.pdf",
+        expand("results/figures/{fig}.{ext}", fig=("fig01", "fig02", "fig03"),
+               ext=("png", "pdf")),
         expand("results/meshes/cases/{case}.vtu", case=CASES),
         "results/meshes/rail.vtu",
     ]

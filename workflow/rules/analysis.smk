@@ -1,7 +1,5 @@
 # Analysis: study datasets, claims, paper figures 1, 2, 4-8, 10-12 and the report.
-# Proposed for the Snakefile (include after common.smk, mesh.smk and figures.smk; needs the
-# simulation rule that writes results/runs/{case}.nc, docs/run_output.md).
-# Add analysis_targets() to all_targets() in common.smk.
+# Needs the simulation rule (simulate.smk) that writes results/runs/{case}.nc.
 
 from sandrepro.datasets import case_info as _case_info
 from sandrepro.datasets import hash_config as _hash_config

@@ -1,0 +1,47 @@
+# Simulation: one explicit wheel-rail run per case (sandrepro run), netCDF per docs/run_output.md.
+
+
+rule effective_config:
+    output:
+        "results/config.yaml",
+    params:
+        config=lambda wc: dict(config),
+    log:
+        "logs/simulate/effective_config.log",
+    message:
+        "Writing the validated config the runs use"
+    script:
+        "../scripts/write_config.py"
+
+
+rule warm_numba:
+    input:
+        config="results/config.yaml",
+    output:
+        touch("results/.numba_warm"),
+    log:
+        "logs/simulate/warm_numba.log",
+    message:
+        "Compiling the numba kernels once, before parallel runs use the cache"
+    shell:
+        "sandrepro --config {input.config} run {CASES[0]} --set travel=0.01 "
+        "--set simulation.preload_time=1e-7 --set simulation.load_ramp_time=0 --no-progress "
+        "-o results/.numba_warm.nc > {log} 2>&1 && rm -f results/.numba_warm.nc"
+
+
+rule simulate:
+    input:
+        config="results/config.yaml",
+        mesh="results/meshes/cases/{case}.vtu",
+        warm="results/.numba_warm",
+    output:
+        run="results/runs/{case}.nc",
+    resources:
+        runtime=240,
+    log:
+        "logs/simulate/{case}.log",
+    message:
+        "Running case {wildcards.case} (wheel over particle, explicit dynamics)"
+    shell:
+        "sandrepro --config {input.config} run {wildcards.case} --no-progress --json "
+        "-o {output.run} > {log} 2>&1"
