@@ -8,7 +8,7 @@ import pytest
 
 
 def _copy_workflow(root, dest):
-    for name in ("Snakefile", "workflow", "config"):
+    for name in ("Snakefile", "workflow", "config", "report"):
         src = root / name
         if src.is_dir():
             shutil.copytree(src, dest / name)
