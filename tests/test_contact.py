@@ -64,8 +64,10 @@ class Scene:
         self.seg = seg
         self.active = np.ones(seg.n, np.bool_) if active is None else np.asarray(active, np.bool_)
         self.node_class = np.asarray(node_class, np.int64)
-        self.group = np.arange(n, dtype=np.int64) if group is None else np.asarray(group, np.int64)
+        # direct glue partners (C.glue_partners), -1 where none
+        self.group = np.full((n, 2), -1, np.int64) if group is None else np.asarray(group, np.int64)
         self.k = np.full(n, float(k))
+        self.k_scale = np.ones(n)
         self.kt = np.full(n, float(kt))
         self.capture, self.ext_tol, self.skin = capture, ext_tol, skin
         self.contact_on = contact_on
@@ -105,6 +107,7 @@ class Scene:
             self.mu_matrix,
             self.k,
             self.kt,
+            self.k_scale,
             self.capture,
             self.ext_tol,
             float(dt),
@@ -154,7 +157,7 @@ def brute_force_pairs(x, seg: C.Segments, active, node_class, contact_on, group,
                 continue
             if not contact_on[node_class[i], seg.cls[s]]:
                 continue
-            if any(j >= 0 and group[j] == group[i] for j in seg.excl[s]):
+            if any(j >= 0 and (j == i or j in group[i]) for j in seg.excl[s]):
                 continue
             out.add((int(i), int(s)))
     return out
@@ -429,10 +432,8 @@ def test_broad_phase_finds_same_pairs_as_brute_force(seed):
     n = x.shape[0]
     assert seg.n > 300
     active = rng.random(seg.n) < 0.85
-    # Random glue groups and third exclusion nodes exercise the exclusion rule.
-    group = np.arange(n, dtype=np.int64)
-    for i, j in rng.integers(0, n, (n // 5, 2)):
-        group[max(i, j)] = group[min(i, j)]
+    # Random glue partners and third exclusion nodes exercise the exclusion rule.
+    group = np.where(rng.random((n, 2)) < 0.2, rng.integers(0, n, (n, 2)), -1)
     seg.excl[:, 2] = np.where(rng.random(seg.n) < 0.5, rng.integers(0, n, seg.n), -1)
     on = np.array([[False, True], [True, True]])
     for cell_size, capture, max_cells in [(0.0, 0.05, None), (0.03, 0.2, None), (0.0, 0.05, 7)]:
@@ -538,8 +539,8 @@ def particle_scene(mesh, x, alive, force_all_active=False, k=1e5):
     alive = np.asarray(alive, np.bool_)
     seg = C.particle_segments(mesh)
     active = np.ones(seg.n, np.bool_) if force_all_active else seg.active(alive)
-    group = np.zeros(mesh.n_nodes, np.int64)
-    C.glue_groups(mesh.cohesive, alive, group)
+    group = np.zeros((mesh.n_nodes, 2), np.int64)
+    C.glue_partners(mesh.cohesive, alive, group)
     return Scene(x, seg, np.ones(mesh.n_nodes, np.int64), active=active, group=group, k=k)
 
 
@@ -579,7 +580,13 @@ def fan():
     return insert_cohesive(nodes, tri)
 
 
-def test_nodes_glued_round_a_crack_tip_do_not_contact_the_crack_faces():
+def test_crack_faces_contact_up_to_the_tip_but_not_the_glued_fan():
+    """Only the node's own triangle and its direct glue partners' triangles are excluded.
+
+    (The rule changed from whole glue groups: with groups, the tip copies, still glued
+    round the fan, did not contact the crack faces, so a face deleted inside an intact
+    particle lost its compression at once.)
+    """
     mesh = fan()
     # Spoke from corner (0.1, 0) to the centre, between triangles 0 and 1: the crack.
     ct = mesh.cohesive_triangles
@@ -602,9 +609,11 @@ def test_nodes_glued_round_a_crack_tip_do_not_contact_the_crack_faces():
     s = particle_scene(mesh, x, alive)
     s.build()
     f, pen, n_act = s.forces()
-    # Only the two corner copies (the crack mouth) are in contact, one on each face.
-    assert n_act == 2 and pen == pytest.approx(0.001, rel=1e-6)
+    # The crack mouth (corner copies) and the tip copies of the two crack faces are in
+    # contact, one pass each; the tip copies of the glued triangles 2 and 3 are not.
+    assert n_act == 4 and pen == pytest.approx(0.001, rel=1e-6)
     assert np.linalg.norm(f[corner_1]) > 0 and np.linalg.norm(f[corner_0]) > 0
+    assert np.linalg.norm(f[centre_copies[0]]) > 0 and np.linalg.norm(f[centre_copies[1]]) > 0
     loaded = {int(i) for i in np.flatnonzero(np.abs(f).sum(1) > 0)}
     assert not loaded & set(centre_copies[2:])  # copies in triangles 2 and 3 untouched
     assert abs(f.sum(0)).max() <= 1e-12 * np.abs(f).sum()
@@ -675,8 +684,8 @@ def test_jittered_fragmented_particle_on_the_rail_shows_only_jitter_sized_penetr
     rail = C.rail_segments(np.stack([np.arange(32), np.arange(1, 33)], 1), n_p)
     seg = C.Segments.concatenate([C.particle_segments(mesh), rail])
     alive = np.zeros(mesh.n_cohesive, np.bool_)
-    group = np.zeros(x.shape[0], np.int64)
-    C.glue_groups(mesh.cohesive, alive, group)
+    group = np.zeros((x.shape[0], 2), np.int64)
+    C.glue_partners(mesh.cohesive, alive, group)
     cls = np.concatenate([np.ones(n_p, np.int64), np.zeros(33, np.int64)])
     s = Scene(x, seg, cls, active=seg.active(alive), group=group, capture=0.025)
     s.build()
@@ -818,6 +827,7 @@ def test_segment_contact_step_rebuilds_only_when_needed():
         s.group,
         s.k,
         s.kt,
+        s.k_scale,
         s.capture,
         s.ext_tol,
         s.skin,

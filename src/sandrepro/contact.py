@@ -45,13 +45,12 @@ A node ``i`` never pairs with segment ``s`` when
 * ``contact_on[node_class[i], seg_class[s]]`` is false (e.g. rail-rail);
 * ``seg_active[s]`` is false (a particle interior face whose cohesive element is
   still intact; it becomes active when the element is deleted);
-* ``node_group[i] == node_group[j]`` for any node ``j`` of the segment's owner
-  triangle (``seg_excl[s]``). ``node_group`` labels the *glue groups*: node copies
-  joined through intact cohesive elements (:func:`glue_groups`). This excludes the
-  node's own triangle, the faces across an intact cohesive element, and every
-  triangle round a vertex whose copies are still glued together (the corner fan,
-  including a crack tip), while the two faces of a deleted cohesive element do
-  contact wherever their nodes are no longer glued.
+* some node ``j`` of the segment's owner triangle (``seg_excl[s]``) is ``i`` itself
+  (its own triangle) or a direct glue partner of ``i`` (``glue[i]``,
+  :func:`glue_partners`: the copy joined to ``i`` by an intact cohesive element).
+  The faces of a deleted cohesive element therefore contact at once, even while
+  their vertices are still glued round the vertex fans (whole glue groups,
+  :func:`glue_groups`, used to exclude them and the element's compression vanished).
 
 and a candidate is only taken when the node is behind the segment by at most
 ``capture``, projects within ``ext_tol`` of its extent, the two surfaces face each
@@ -322,6 +321,47 @@ def glue_groups(cohesive, cohesive_alive, group):
 
 
 @numba.njit(cache=True)
+def glue_partners(cohesive, cohesive_alive, partner):
+    """The node copies glued *directly* to each node by intact cohesive elements.
+
+    Parameters
+    ----------
+    cohesive : (n_coh, 4) int64
+        COH2D4 connectivity in global node numbers (node 0 on node 3, 1 on 2).
+    cohesive_alive : (n_coh,) bool
+        True while the element is intact.
+    partner : (n_nodes, 2) int64
+        Output: up to two partners per node, -1 where none. A particle node copy
+        belongs to one triangle and has two edges at its vertex, hence at most two
+        partners (a third, impossible in a valid mesh, is ignored).
+
+    Notes
+    -----
+    This is the contact exclusion (:func:`pair_allowed`): unlike the glue groups
+    (:func:`glue_groups`) it is not transitive, so the two faces of a deleted
+    cohesive element contact at once, even while their vertices are still joined
+    round the vertex fans by intact elements.
+    """
+    for i in range(partner.shape[0]):
+        partner[i, 0] = -1
+        partner[i, 1] = -1
+    for e in range(cohesive.shape[0]):
+        if cohesive_alive[e]:
+            _add_partner(partner, cohesive[e, 0], cohesive[e, 3])
+            _add_partner(partner, cohesive[e, 3], cohesive[e, 0])
+            _add_partner(partner, cohesive[e, 1], cohesive[e, 2])
+            _add_partner(partner, cohesive[e, 2], cohesive[e, 1])
+
+
+@numba.njit(cache=True)
+def _add_partner(partner, i, j):
+    if partner[i, 0] < 0:
+        partner[i, 0] = j
+    elif partner[i, 1] < 0 and partner[i, 0] != j:
+        partner[i, 1] = j
+
+
+@numba.njit(cache=True)
 def update_segment_active(seg_cohesive, cohesive_alive, seg_active):
     """Activate the segments whose cohesive element has been deleted.
 
@@ -410,14 +450,21 @@ def within_distance(px, py, ax, ay, bx, by, r2):
 
 
 @numba.njit(cache=True)
-def pair_allowed(i, s, node_class, seg_class, contact_on, node_group, seg_excl):
-    """True when node ``i`` may contact segment ``s`` (class switch and glue groups)."""
+def pair_allowed(i, s, node_class, seg_class, contact_on, glue, seg_excl):
+    """True when node ``i`` may contact segment ``s`` (class switch and direct glue).
+
+    Excluded: the node's own triangle (``i`` is one of ``seg_excl[s]``) and a
+    triangle that holds a copy glued to ``i`` directly by an intact cohesive element
+    (``glue[i]``, :func:`glue_partners`): the neighbours across the intact faces at
+    the node's vertex.
+    """
     if not contact_on[node_class[i], seg_class[s]]:
         return False
-    gi = node_group[i]
+    g0 = glue[i, 0]
+    g1 = glue[i, 1]
     for m in range(seg_excl.shape[1]):
         j = seg_excl[s, m]
-        if j >= 0 and node_group[j] == gi:
+        if j >= 0 and (j == i or j == g0 or j == g1):
             return False
     return True
 
@@ -490,7 +537,7 @@ def build_pairs(
     seg_class,
     node_class,
     contact_on,
-    node_group,
+    glue,
     radius,
     cell_size,
     node_mark,
@@ -518,14 +565,14 @@ def build_pairs(
         Active surface segments.
     seg_excl : (n_seg, 3) int64
         ``(a, b, c)``: end nodes and the opposite vertex ``c`` of the segment's
-        owner triangle (-1 where none); with ``node_group`` they define the
+        owner triangle (-1 where none); with ``glue`` they define the
         exclusions (module docstring); ``c`` also feeds the opposite-vertex test.
     seg_class, node_class : (n_seg,), (n_nodes,) int64
         Body classes (0 rail, 1 particle by default).
     contact_on : (n_class, n_class) bool
         ``contact_on[node_class, seg_class]``: which classes contact.
-    node_group : (n_nodes,) int64
-        Glue groups (:func:`glue_groups`).
+    glue : (n_nodes, 2) int64
+        Direct glue partners (:func:`glue_partners`), -1 where none.
     radius : float
         Search radius, mm: ``capture + ext_tol + skin`` (:func:`search_radius`).
     cell_size : float
@@ -735,7 +782,7 @@ def build_pairs(
                 r2,
             ):
                 continue
-            if not pair_allowed(i, s, node_class, seg_class, contact_on, node_group, seg_excl):
+            if not pair_allowed(i, s, node_class, seg_class, contact_on, glue, seg_excl):
                 continue
             if n_pairs < max_pairs:
                 pair_seg[n_pairs] = s
@@ -784,6 +831,7 @@ def segment_contact_forces(
     mu_matrix,
     k_node,
     kt_node,
+    k_scale,
     capture,
     ext_tol,
     dt,
@@ -906,7 +954,8 @@ def segment_contact_forces(
             best_l2 = l2 if ok else best_l2
         if best < 0:
             if slip[i, 0] != 0.0 or slip[i, 1] != 0.0:
-                d_fric += _release(slip, i, kt_node[i])
+                d_fric += _release(slip, i, kt_node[i] * k_scale[i])
+            k_scale[i] = 1.0
             continue
         s = best
         a = seg_nodes[s, 0]
@@ -929,7 +978,8 @@ def segment_contact_forces(
             xi = 1.0
         na = 1.0 - xi
         nb = xi
-        fn = k_node[i] * pen
+        kn_i = k_node[i] * k_scale[i]
+        fn = kn_i * pen
         wx = v[i, 0] - na * v[a, 0] - nb * v[b, 0]
         wy = v[i, 1] - na * v[a, 1] - nb * v[b, 1]
         wt = wx * ex + wy * ey
@@ -939,7 +989,7 @@ def segment_contact_forces(
             ex,
             ey,
             wt * dt,
-            kt_node[i],
+            kt_node[i] * k_scale[i],
             mu_matrix[node_class[i], seg_class[s]] * fn,
         )
         e_pen += 0.5 * fn * pen
@@ -977,9 +1027,10 @@ def segment_contact_step(
     node_class,
     contact_on,
     mu_matrix,
-    node_group,
+    glue,
     k_node,
     kt_node,
+    k_scale,
     capture,
     ext_tol,
     skin,
@@ -1005,7 +1056,7 @@ def segment_contact_step(
 
     Arguments are those of :func:`build_pairs` and :func:`segment_contact_forces`;
     ``force_rebuild`` (bool) forces a build (pass True after any change of
-    ``seg_active`` or ``node_group``). The search radius is
+    ``seg_active`` or ``glue``). The search radius is
     ``capture + ext_tol + skin``.
 
     Returns
@@ -1029,7 +1080,7 @@ def segment_contact_step(
             seg_class,
             node_class,
             contact_on,
-            node_group,
+            glue,
             capture + ext_tol + skin,
             cell_size,
             node_mark,
@@ -1060,6 +1111,7 @@ def segment_contact_step(
         mu_matrix,
         k_node,
         kt_node,
+        k_scale,
         capture,
         ext_tol,
         dt,
@@ -1247,7 +1299,7 @@ def build_pairs_grow(
     seg_active,
     node_class,
     contact_on,
-    node_group,
+    glue,
     radius,
     work: PairWork,
     cell_size: float = 0.0,
@@ -1262,7 +1314,7 @@ def build_pairs_grow(
             seg.cls,
             node_class,
             contact_on,
-            node_group,
+            glue,
             float(radius),
             float(cell_size),
             work.node_mark,

@@ -69,6 +69,9 @@ W_WORK, W_DAMP, W_FRICTION, W_MAXPEN, W_NCONTACT, W_REBUILDS, W_E_PEN, W_E_STICK
 W_P_DX, W_P_DTH, W_P_DY, W_P_FX0, W_P_MZ0, W_P_L0, W_P_L1, W_P_REBUILD = range(18, 26)
 W_PENDING, W_SIZE = 26, 27
 
+#: Cohesive-law keys of the config, in the kernel's order.
+COHESIVE_KEYS = ("k_n", "k_s", "N_max", "S_max", "G_n", "G_s", "eta")
+
 #: Energies below this (mJ) count as nothing loaded yet (no balance error).
 ENERGY_FLOOR = 1e-9
 
@@ -147,8 +150,10 @@ def refresh_surfaces(x, coh_conn, deleted, cd, k_n=0.0, thickness=1.0):
     ct.glue_partners(coh_conn, cd.coh_alive, cd.glue)
     ct.tributary_lengths(x, cd.seg_nodes, cd.seg_active, cd.l_trib)
     for i in range(n):
-        cd.k_node[i] = cd.coef_node[i] * cd.l_trib[i]
-        cd.kt_node[i] = cd.k_node[i]
+        # wheel contact: a fixed stiffness per node (coef_node, N/mm), so a node copy
+        # with no free face yet still resists the wheel and is never found deep inside
+        cd.k_node[i] = cd.coef_node[i]
+        cd.kt_node[i] = cd.coef_node[i]
         cd.k_seg[i] = cd.coef_seg[i] * cd.l_trib[i]
         if cd.k_scale[i] < 1.0:
             soft = cd.kt_seg[i]
@@ -428,8 +433,7 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     cp = config["cohesive"]
     model = ex.Model(
         nodes, tri, materials, material_id=mat_id, cohesive=coh,
-        cohesive_params=params_array(1.0, **{k: cp[k] for k in
-                                             ("k_n", "k_s", "N_max", "S_max", "G_n", "G_s", "eta")}),
+        cohesive_params=params_array(1.0, **{k: cp[k] for k in COHESIVE_KEYS}),
         cohesive_triangles=coh_tri, fixed=fixed,
         bulk_viscosity=tuple(sim["bulk_viscosity"]),
     )
@@ -468,7 +472,7 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     # normal compression carries on unchanged when its cohesive element is deleted
     coef_seg = np.full(n, float(config["cohesive"]["k_n"]) * float(sim["segment_penalty_factor"]))
     cd = ContactData(
-        wheel_nodes, coef, np.zeros(n), np.zeros(n), coef_seg, np.zeros(n), np.zeros(n),
+        wheel_nodes, coef * l_max, np.zeros(n), np.zeros(n), coef_seg, np.zeros(n), np.zeros(n),
         np.ones(n), mu_node, np.zeros(n), np.zeros((n, 2)),
         np.zeros((n, 2)), seg.nodes, seg.active(), seg.excl, seg.cls, seg.cohesive,
         node_class, contact_on, mu_matrix, np.arange(n, dtype=np.int64),

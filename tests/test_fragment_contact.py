@@ -1,0 +1,108 @@
+"""A cohesive element deleted under compression: the face contact takes over its load.
+
+Units: mm, N, MPa, t, s. A small particle patch (insert_cohesive on a 0.5 mm disc mesh)
+with one interior element pressed shut by ``delta``; it is deleted while the rest of
+the patch stays glued. The two faces must contact at once (direct-glue exclusion,
+not whole glue groups) and, with the soft hand-over penalty of
+``wheel_rail.refresh_surfaces``, the two passes together must give the element's
+compressive nodal force ``k_n w delta`` back, with the compression energy booked as
+handed over (``wheel_rail.hand_over_compression``), not dissipated.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sandrepro import contact as C
+from sandrepro import wheel_rail as wr
+from sandrepro.cohesive_insertion import insert_cohesive
+from sandrepro.mesh import mesh_ellipse
+
+K_N = 63000.0
+
+
+def patch_with_pressed_face(delta=1e-3):
+    nodes, tri = mesh_ellipse(0.5, 0.5, 0.1)
+    mesh = insert_cohesive(nodes, tri)
+    x = mesh.nodes.copy()
+    # the interior element nearest the centre, both end vertices interior
+    mid = 0.5 * (x[mesh.cohesive[:, 0]] + x[mesh.cohesive[:, 1]])
+    e = int(np.argmin(np.hypot(mid[:, 0], mid[:, 1])))
+    top = mesh.cohesive_triangles[e, 1]
+    c = mesh.cohesive[e]
+    t = x[c[1]] - x[c[0]]
+    t /= np.linalg.norm(t)
+    n = np.array([-t[1], t[0]])  # bottom -> top
+    x[mesh.triangles[top]] -= delta * n  # top triangle pushed into the bottom one
+    return mesh, x, e
+
+
+def contact_data(mesh, x):
+    n = mesh.n_nodes
+    seg = C.particle_segments(mesh)
+    work = C.allocate_pair_work(n, seg.n)
+    on, mu = C.default_class_tables(0.5)
+    cd = wr.ContactData(
+        np.zeros(0, np.int64), np.zeros(n), np.zeros(n), np.zeros(n), np.full(n, K_N),
+        np.zeros(n), np.zeros(n), np.ones(n), np.full(n, 0.5), np.zeros(n),
+        np.zeros((n, 2)), np.zeros((n, 2)), seg.nodes, seg.active(), seg.excl, seg.cls,
+        seg.cohesive, np.ones(n, np.int64), on, mu, np.arange(n, dtype=np.int64),
+        np.full((n, 2), -1, np.int64), np.ones(mesh.n_cohesive, np.bool_), 0.03, 0.005,
+        0.02, 0.0, work.node_mark, work.cell_start, work.cell_fill, work.cell_items,
+        work.seg_list, work.seg_geom, work.node_normal, work.slave_nodes, work.pair_ptr,
+        work.pair_seg, work.x_ref, work.meta, work.fmeta,
+    )
+    wr.refresh_surfaces(x, mesh.cohesive, np.zeros(mesh.n_cohesive, np.bool_), cd, K_N, 1.0)
+    return cd
+
+
+def contact_force(cd, x):
+    f = np.zeros_like(x)
+    pen, n, _, e_pen, _, _ = C.segment_contact_step(
+        x, np.zeros_like(x), 1e-9, cd.seg_nodes, cd.seg_active, cd.seg_excl, cd.seg_class,
+        cd.node_class, cd.contact_on, cd.mu_matrix, cd.glue, cd.k_seg, cd.kt_seg,
+        cd.k_scale, cd.capture, cd.ext_tol, cd.skin, 0.0, True, cd.node_mark,
+        cd.cell_start, cd.cell_fill, cd.cell_items, cd.seg_list, cd.seg_geom,
+        cd.node_normal, cd.slave_nodes, cd.pair_ptr, cd.pair_seg, cd.x_ref, cd.meta,
+        cd.fmeta, cd.slip_seg, f)
+    return f, pen, n, e_pen
+
+
+@pytest.mark.parametrize("delta", [2e-4, 1e-3])
+def test_face_deleted_under_compression_keeps_its_load_and_energy(delta):
+    mesh, x, e = patch_with_pressed_face(delta)
+    cd = contact_data(mesh, x)
+    f0, _, n0, _ = contact_force(cd, x)
+    assert n0 == 0  # intact: no contact anywhere
+    c = mesh.cohesive[e]
+    length = np.linalg.norm(0.5 * (x[c[1]] + x[c[2]] - x[c[0]] - x[c[3]]))
+    w = 0.5 * length
+    # the element is still glued round its vertex fans: same glue group on both faces
+    group = np.zeros(mesh.n_nodes, np.int64)
+    alive = np.ones(mesh.n_cohesive, np.bool_)
+    alive[e] = False
+    C.glue_groups(mesh.cohesive, alive, group)
+    assert group[c[0]] == group[c[3]] and group[c[1]] == group[c[2]]
+    deleted = ~alive
+    dissipated = np.zeros(mesh.n_cohesive)
+    e_coh = 0.5 * K_N * w * 2 * delta**2  # compression energy at the two node pairs
+    dissipated[e] = e_coh  # what the cohesive kernel books at deletion
+    handed = wr.hand_over_compression(x, mesh.cohesive, deleted, cd.coh_alive, dissipated,
+                                      K_N, 1.0)
+    assert handed == pytest.approx(e_coh, rel=1e-9) and dissipated[e] == pytest.approx(0.0)
+    wr.refresh_surfaces(x, mesh.cohesive, deleted, cd, K_N, 1.0)
+    f, pen, n, e_pen = contact_force(cd, x)
+    assert n == 4 and pen == pytest.approx(delta, rel=1e-6)  # two node pairs, two passes
+    # the top face's node pair (c[2], c[3]) gets the element's compression k_n w delta
+    t = x[c[1]] - x[c[0]]
+    normal = np.array([-t[1], t[0]]) / np.linalg.norm(t)
+    for i in (c[2], c[3]):
+        assert f[i] @ normal == pytest.approx(K_N * w * delta, rel=1e-6)
+    assert abs(f.sum(0)).max() <= 1e-12 * np.abs(f).sum()
+    # the penalty stores what the element held (no energy jump at the hand-over)
+    assert e_pen == pytest.approx(e_coh, rel=1e-6)
+    # once a node is out of contact its full penalty is back
+    xo = mesh.nodes.copy()
+    contact_force(cd, xo)
+    assert np.all(cd.k_scale == 1.0)
