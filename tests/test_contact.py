@@ -74,6 +74,7 @@ class Scene:
         self.mu_matrix = mu_matrix
         self.work = C.allocate_pair_work(n, seg.n)
         self.slip = np.zeros((n, 2))
+        self.pen_off = np.full((n, 2), -2.0)
 
     @property
     def radius(self):
@@ -120,6 +121,7 @@ class Scene:
             w.meta,
             self.slip,
             force,
+            self.pen_off,
         )
         return force, pen, n_act
 
@@ -848,6 +850,7 @@ def test_segment_contact_step_rebuilds_only_when_needed():
         w.fmeta,
         s.slip,
         force,
+        s.pen_off,
     )
     pen, n, rebuilt, *_ = C.segment_contact_step(*args(False))
     assert rebuilt and n == 2 and pen == pytest.approx(0.001)

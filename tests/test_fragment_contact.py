@@ -51,7 +51,7 @@ def contact_data(mesh, x):
         np.full((n, 2), -1, np.int64), np.ones(mesh.n_cohesive, np.bool_), 0.03, 0.005,
         0.02, 0.0, work.node_mark, work.cell_start, work.cell_fill, work.cell_items,
         work.seg_list, work.seg_geom, work.node_normal, work.slave_nodes, work.pair_ptr,
-        work.pair_seg, work.x_ref, work.meta, work.fmeta,
+        work.pair_seg, work.x_ref, work.meta, work.fmeta, np.full((n, 2), -2.0),
     )
     wr.refresh_surfaces(x, mesh.cohesive, np.zeros(mesh.n_cohesive, np.bool_), cd, K_N, 1.0)
     return cd
@@ -65,7 +65,7 @@ def contact_force(cd, x):
         cd.k_scale, cd.capture, cd.ext_tol, cd.skin, 0.0, True, cd.node_mark,
         cd.cell_start, cd.cell_fill, cd.cell_items, cd.seg_list, cd.seg_geom,
         cd.node_normal, cd.slave_nodes, cd.pair_ptr, cd.pair_seg, cd.x_ref, cd.meta,
-        cd.fmeta, cd.slip_seg, f)
+        cd.fmeta, cd.slip_seg, f, cd.pen_off)
     return f, pen, n, e_pen
 
 

@@ -85,6 +85,11 @@ FMETA_CELL = 0  # cell size of the last build, mm
 FMETA_RADIUS = 1  # search radius of the last build, mm
 FMETA_SIZE = 4
 
+#: Depth, as a share of the capture depth, up to which a node-to-segment contact picked
+#: up by a node that was out of contact acts at once; the excess becomes the node's
+#: penetration offset (``pen_off``, :func:`segment_contact_forces`).
+PICKUP_ALLOWANCE = 0.1
+
 CLASS_RAIL = 0
 CLASS_PARTICLE = 1
 
@@ -844,6 +849,7 @@ def segment_contact_forces(
     meta,
     slip,
     force,
+    pen_off,
 ):
     """Node-to-segment penalty forces with Coulomb friction over the stored pairs.
 
@@ -859,7 +865,10 @@ def segment_contact_forces(
         Normal penalty and tangential stick stiffness of each slave node, N/mm.
     capture : float
         Deepest penetration taken as contact, mm (deeper ones are ignored, which
-        keeps a node from grabbing the far face of a thin fragment).
+        keeps a node from grabbing the far face of a thin fragment). A node in contact
+        at the last call (``pen_off[i, 1] > -1``) is followed deeper, down to its last
+        penetration plus ``PICKUP_ALLOWANCE * capture``: dropping a loaded contact
+        releases its load and energy at once.
     ext_tol : float
         Tolerance on the segment's extent, mm: the projection may fall up to
         ``ext_tol`` beyond either end.
@@ -875,6 +884,19 @@ def segment_contact_forces(
         Tangential force history of each slave node, N; read and updated.
     force : (n_nodes, 2) float64
         Nodal forces, N; contact forces are *added*.
+    pen_off : (n_nodes, 2) float64
+        Per slave node ``[offset, last penetration]`` (mm); read and updated. The
+        penalty acts on ``pen - offset``. Last penetration ``-1``: out of contact at
+        the last call; ``<= -2``: take the contact as it is (no offset; the initial
+        state, and what :func:`wheel_rail.refresh_surfaces` sets on the copies of a
+        freshly deleted element, whose faces must carry its compression at once).
+        When the penetration grows by more than ``PICKUP_ALLOWANCE * capture`` in one
+        call (a contact picked up deep by a node that had passed beyond the capture
+        depth, or the nearest segment or a candidate rule switching to a much deeper
+        gap), the jump is added to the offset, so the force and the penalty energy
+        stay continuous and no energy is created; the offset never exceeds the
+        penetration (``min(offset, pen)``, applied where the force is zero, does no
+        work), so it goes away as the node moves out.
 
     Returns
     -------
@@ -923,6 +945,14 @@ def segment_contact_forces(
         py = x[i, 1]
         mx = node_normal[i, 0]
         my = node_normal[i, 1]
+        # A node in contact at the last call is followed below the capture depth as
+        # long as its penetration grows by at most the pick-up allowance per call:
+        # dropping a loaded contact there releases its load (and energy) at once.
+        last = pen_off[i, 1]
+        capi2 = cap2
+        if last > -1.0:
+            capi = max(capture, last + PICKUP_ALLOWANCE * capture)
+            capi2 = capi * capi
         # Selection without data-dependent branches: cross = g L, dot = along L,
         # distances num / l2 compared by cross-multiplication.
         best = -1
@@ -943,7 +973,7 @@ def segment_contact_forces(
             num = cross * cross + over * over
             ok = (
                 (cross < 0.0)
-                & (cross * cross <= cap2 * l2)
+                & (cross * cross <= capi2 * l2)
                 & (over * over <= tol2 * l2)
                 & ((vx * vx + vy * vy) * l2 > cross * cross)
                 & (mx * ty - my * tx <= 0.0)
@@ -956,6 +986,8 @@ def segment_contact_forces(
             if slip[i, 0] != 0.0 or slip[i, 1] != 0.0:
                 d_fric += _release(slip, i, kt_node[i] * k_scale[i])
             k_scale[i] = 1.0
+            pen_off[i, 0] = 0.0
+            pen_off[i, 1] = -1.0
             continue
         s = best
         a = seg_nodes[s, 0]
@@ -978,8 +1010,21 @@ def segment_contact_forces(
             xi = 1.0
         na = 1.0 - xi
         nb = xi
+        # penetration offset: no energy is created by a contact picked up deep or
+        # by a jump of the gap (the nearest segment or a candidate rule switching)
+        if last <= -2.0:
+            off = 0.0  # taken as it is (initial state, freshly deleted faces)
+        else:
+            off = pen_off[i, 0] if last > -1.0 else 0.0
+            jump = pen - (last if last > -1.0 else 0.0)
+            if jump > PICKUP_ALLOWANCE * capture:
+                off += jump
+            off = min(max(off, 0.0), pen)
+        pen_off[i, 0] = off
+        pen_off[i, 1] = pen
+        pen_e = pen - off
         kn_i = k_node[i] * k_scale[i]
-        fn = kn_i * pen
+        fn = kn_i * pen_e
         wx = v[i, 0] - na * v[a, 0] - nb * v[b, 0]
         wy = v[i, 1] - na * v[a, 1] - nb * v[b, 1]
         wt = wx * ex + wy * ey
@@ -992,7 +1037,7 @@ def segment_contact_forces(
             kt_node[i] * k_scale[i],
             mu_matrix[node_class[i], seg_class[s]] * fn,
         )
-        e_pen += 0.5 * fn * pen
+        e_pen += 0.5 * fn * pen_e
         e_stick += es
         d_fric += df
         slip[i, 0] = ft * ex
@@ -1051,6 +1096,7 @@ def segment_contact_step(
     fmeta,
     slip,
     force,
+    pen_off,
 ):
     """One step of node-to-segment contact: rebuild the pairs if needed, add the forces.
 
@@ -1124,6 +1170,7 @@ def segment_contact_step(
         meta,
         slip,
         force,
+        pen_off,
     )
     return max_pen, n_active, rebuilt, e_pen, e_stick, d_fric
 

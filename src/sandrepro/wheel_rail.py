@@ -93,7 +93,7 @@ ContactData = namedtuple(
     "seg_nodes seg_active seg_excl seg_class seg_cohesive node_class contact_on mu_matrix "
     "node_group glue coh_alive capture ext_tol skin cell_size "
     "node_mark cell_start cell_fill cell_items seg_list seg_geom node_normal slave_nodes "
-    "pair_ptr pair_seg x_ref meta fmeta",
+    "pair_ptr pair_seg x_ref meta fmeta pen_off",
 )
 
 
@@ -143,6 +143,9 @@ def refresh_surfaces(x, coh_conn, deleted, cd, k_n=0.0, thickness=1.0):
                 kn = k_n if k_n > 0.0 else cd.coef_seg[i]
                 cd.kt_seg[i] += 0.5 * kn * w
                 cd.k_scale[i] = -1.0
+                # the faces carry the element's compression at once (no pick-up offset)
+                cd.pen_off[i, 0] = 0.0
+                cd.pen_off[i, 1] = -2.0
     for e in range(coh_conn.shape[0]):
         cd.coh_alive[e] = not deleted[e]
     ct.update_segment_active(cd.seg_cohesive, cd.coh_alive, cd.seg_active)
@@ -213,7 +216,7 @@ def finish_step(dt, st, acc, ws, wp, cd, mass):
         cd.capture, cd.ext_tol, cd.skin, cd.cell_size, rebuild, cd.node_mark,
         cd.cell_start, cd.cell_fill, cd.cell_items, cd.seg_list, cd.seg_geom,
         cd.node_normal, cd.slave_nodes, cd.pair_ptr, cd.pair_seg, cd.x_ref, cd.meta,
-        cd.fmeta, cd.slip_seg, st.f)
+        cd.fmeta, cd.slip_seg, st.f, cd.pen_off)
     if n_s < 0:
         return n_s
     pen_w, n_w, e_pw, e_sw, d_w = ct.wheel_contact_forces(
@@ -479,7 +482,7 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
         np.full((n, 2), -1, np.int64), np.ones(coh.shape[0], np.bool_), capture, ext_tol, skin, 0.0,
         work.node_mark, work.cell_start, work.cell_fill, work.cell_items, work.seg_list,
         work.seg_geom, work.node_normal, work.slave_nodes, work.pair_ptr, work.pair_seg,
-        work.x_ref, work.meta, work.fmeta,
+        work.x_ref, work.meta, work.fmeta, np.full((n, 2), -2.0),
     )
     refresh_surfaces(nodes, coh_conn, np.zeros(coh.shape[0], np.bool_), cd)
     w = config["wheel"]
