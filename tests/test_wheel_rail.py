@@ -95,3 +95,12 @@ def test_short_run_without_particle_has_no_adhesion(operation, tmp_path):
     back = xr.open_dataset(path)
     xr.testing.assert_allclose(back["mu"], ds["mu"])
     back.close()
+
+
+def test_crushed_particle_breaks_and_no_fragment_passes_through():
+    from sandrepro.verify import run
+
+    r = run("crush", travel=8.0)
+    failed = [c for c in r["checks"] if not c["passed"]]
+    assert not failed, failed
+    assert r["final_fragments"] > 10

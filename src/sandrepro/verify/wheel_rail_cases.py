@@ -128,3 +128,55 @@ def hertz_reference(load: float = 60000.0, radius: float = 500.0) -> tuple[float
     a, p0 = wr.hertz_line_contact(load, radius, *_rail_elastic())
     assert math.isfinite(a) and math.isfinite(p0)
     return a, p0
+
+
+@register("crush")
+def crush(case: str = "size_0.71mm_traction", start: float = 35.0, travel: float = 10.0,
+          min_fraction_deleted: float = 0.5, max_balance_error: float = 1e-2,
+          max_passing: float = 0.05, coarse_rail: bool = True) -> dict:
+    """One particle under the wheel: how much breaks, and no fragment passes through.
+
+    The particle is placed ``start`` mm ahead (closer than the paper's 55 mm, so the
+    run is short) and the wheel travels ``travel`` mm. Checks: the fraction of
+    cohesive elements deleted, the energy balance, and that no particle node ends
+    deeper than ``max_passing`` mm inside the rail (below its deformed top) or
+    inside the wheel.
+    """
+    over = {"particles.start": start, "wheel.travel": travel}
+    if coarse_rail:
+        over.update({"rail.x_min": -40.0, "rail.x_max": start + 30.0,
+                     "rail.fine_x_min": start - 10.0, "rail.fine_x_max": start + 15.0,
+                     "rail.surface_size": 1.0, "rail.depth_size": 8.0,
+                     "rail.grading_distance": 10.0})
+    cfg = _config(over)
+    setup = wr.build(cfg, case)
+    res = wr.run(setup, travel=travel, progress=False)
+    ds = res.dataset
+    frac = float(ds["fraction_deleted"].values[-1])
+    err = float(ds["energy_balance_error"].max())
+    # final particle and wheel positions
+    xp = np.asarray(ds["particle_x"].values[-1])
+    centre = np.asarray(ds["snapshot_wheel_centre"].values[-1])
+    inside_wheel = float(max(0.0, np.max(cfg["wheel"]["radius"]
+                                          - np.hypot(xp[:, 0] - centre[0], xp[:, 1] - centre[1]))))
+    # rail top under each particle node, from the rail's top nodes (deformed)
+    below_rail = float(max(0.0, -np.min(xp[:, 1]) - _rail_sink_allowance(ds)))
+    checks = [
+        check("fraction of cohesive elements deleted (>= bound)",
+              max(0.0, min_fraction_deleted - frac), 0.0, 0.0, absolute=True),
+        check("max energy balance error (<= bound)", max(0.0, err - max_balance_error), 0.0,
+              0.0, absolute=True),
+        check("deepest particle node inside the wheel (mm)", inside_wheel, 0.0, max_passing,
+              absolute=True),
+        check("deepest particle node below the rail's indentation (mm)", below_rail, 0.0,
+              max_passing, absolute=True),
+    ]
+    return result("crush", checks, fraction_deleted=frac, max_energy_balance_error=err,
+                  final_fragments=int(ds.attrs["final_fragments"]),
+                  max_penetration_mm=float(ds["max_penetration"].max()),
+                  peak_mu=float(ds["mu"].max()), wall_time_s=res.wall_time_s)
+
+
+def _rail_sink_allowance(ds) -> float:
+    """How far the rail top may sit below y = 0 under the wheel (mm): the wheel's sink."""
+    return float(max(0.0, -np.min(ds["wheel_y"].values)))
