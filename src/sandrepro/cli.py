@@ -177,7 +177,7 @@ def apply_overrides(config: dict, items: list[str]) -> dict:
 def cmd_run(args) -> int:
     from . import wheel_rail
     from .config import get_case
-    from .run_output import write_netcdf
+    from .outputs import write_netcdf
 
     config = apply_overrides(_load_config(args.config), args.set or [])
     case = get_case(config, args.case)

@@ -1,10 +1,11 @@
-"""Per-case run files (docs/run_output.md): histories and snapshots as netCDF via xarray."""
+"""Per-case run files (docs/run_output.md): histories and snapshots as an xarray Dataset.
+
+Written with :func:`sandrepro.outputs.write_netcdf` (atomic).
+"""
 
 from __future__ import annotations
 
-import os
 import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -73,18 +74,3 @@ def run_dataset(rows: list[dict], snaps: list[dict], units: dict, attrs: dict,
     ds.attrs.setdefault("sandrepro_version", __version__)
     ds.attrs.setdefault("git_commit", git_commit())
     return ds
-
-
-def write_netcdf(ds: xr.Dataset, path: str | Path) -> None:
-    """Write ``ds`` to ``path`` under a temporary name, then rename (atomic)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".nc.part", dir=path.parent)
-    os.close(fd)
-    try:
-        ds.to_netcdf(tmp, engine="netcdf4")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
