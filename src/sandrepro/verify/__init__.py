@@ -20,6 +20,7 @@ _CASE_MODULES = (
     "sandrepro.verify.bulk",
     "sandrepro.verify.cohesive",
     "sandrepro.verify.fracture",
+    "sandrepro.verify.friction",
     "sandrepro.verify.wheel_rail_cases",
 )
 
