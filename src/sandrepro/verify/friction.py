@@ -37,6 +37,7 @@ Units: mm, N, MPa, t, s; energy mJ. Plane strain, thickness 1 mm (forces per mm)
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -217,13 +218,25 @@ def sliding_friction(mu: float = 0.5, reference_mu: float | None = None,
     pen_meas = 0.0
     rebuild = True
 
+    # the kernel's arguments by name (its list grows: class-pair penalty factors, the
+    # stick stiffness in use), so the case follows the kernel it verifies
+    values = {
+        "x": x, "v": v, "dt": dt, "seg_nodes": seg.nodes, "seg_active": active,
+        "seg_excl": seg.excl, "seg_class": seg.cls, "node_class": node_class,
+        "contact_on": contact_on, "mu_matrix": mu_matrix, "k_class": np.ones((2, 2)),
+        "glue": glue, "k_node": k_node, "kt_node": kt_node, "k_scale": k_scale,
+        "capture": capture, "ext_tol": ext_tol, "skin": skin, "cell_size": 0.0,
+        "slip": slip, "force": fc, "pen_off": pen_off, "kt_used": np.zeros(n),
+        **{name: getattr(work, name) for name in (
+            "node_mark", "cell_start", "cell_fill", "cell_items", "seg_list", "seg_geom",
+            "node_normal", "slave_nodes", "pair_ptr", "pair_seg", "x_ref", "meta", "fmeta")},
+    }
+    arg_names = list(inspect.signature(ct.segment_contact_step.py_func).parameters)
+
     def contact(force_rebuild):
-        return ct.segment_contact_step(
-            x, v, dt, seg.nodes, active, seg.excl, seg.cls, node_class, contact_on, mu_matrix,
-            glue, k_node, kt_node, k_scale, capture, ext_tol, skin, 0.0, force_rebuild,
-            work.node_mark, work.cell_start, work.cell_fill, work.cell_items, work.seg_list,
-            work.seg_geom, work.node_normal, work.slave_nodes, work.pair_ptr, work.pair_seg,
-            work.x_ref, work.meta, work.fmeta, slip, fc, pen_off)
+        values["force_rebuild"] = force_rebuild
+        values["pair_seg"] = work.pair_seg  # grown on overflow
+        return ct.segment_contact_step(*[values[name] for name in arg_names])
 
     for _ in range(n_steps):
         t0 = float(acc[ex.ACC_TIME])
