@@ -1,4 +1,6 @@
-"""``sandrepro bench solver``: throughput of the explicit solver on a 10 mm cohesive disc.
+"""``sandrepro bench solver | case``: throughput of the explicit solver and of a paper case.
+
+``solver``: a 10 mm cohesive disc.
 
 The problem: a 10 mm disc meshed at 0.1 mm (gmsh Frontal-Delaunay, boundary seeded
 at 1.0 h: about 18,300 CPE3) with a cohesive element on every interior edge
@@ -12,16 +14,36 @@ the nodal update timed separately on the same state (each called repeatedly on
 its own), plus the remainder of the step (boundary conditions, energies, call
 overhead). Numba compilation is excluded (a warm-up run comes first); peak memory
 is the process's ``ru_maxrss``.
+
+``case`` (:func:`run_case_benchmark`): a stretch of a paper case that includes the
+crushing. The particle is placed ``start`` mm ahead (35 mm instead of the paper's 55,
+so the wheel reaches it after about 3 mm of travel and crushes it within the next
+5 mm) and the rail's fine stretch is moved with it, keeping its length: the model has
+the paper case's element count, so its step rate stands for the full run. The run is
+the real one (:func:`sandrepro.wheel_rail.settle_preload`, then
+:func:`sandrepro.wheel_rail.advance` in chunks of 0.25 mm, compiled step loop).
+Reported: steps/s, element updates/s ((triangles + cohesive elements) x steps / s), the
+share of wall time spent in contact, peak memory and the projected wall time of the
+full case. The contact share: after each chunk, the step's contact call
+(:func:`sandrepro.wheel_rail.finish_step`: node-to-segment and wheel contact) is timed
+on copies of the state, with and without a forced rebuild of the pair list; the
+chunk's contact time is ``steps x t_contact + rebuilds x t_rebuild`` with the
+rebuilds the chunk actually did.
 """
 
 from __future__ import annotations
 
+import copy
 import json
+import math
 import resource
 import sys
 import time
 
+import numba
 import numpy as np
+
+from . import wheel_rail as wr
 
 DEFAULT_STEPS = 2000
 
@@ -172,11 +194,243 @@ def run_benchmark(steps: int = DEFAULT_STEPS, threads: list[int] | None = None) 
     }
 
 
+# ----------------------------------------------------------------------------
+# sandrepro bench case
+# ----------------------------------------------------------------------------
+
+DEFAULT_CASE = "size_0.71mm_traction"
+#: mm of wheel travel after the preload (crushing of the 0.71 mm particle at 35 mm ends
+#: by about 8 mm).
+DEFAULT_TRAVEL = 10.0
+#: mm, particle centre ahead of the wheel's initial contact point (paper: 55).
+DEFAULT_START = 35.0
+#: mm of travel per timed chunk (the run's output interval).
+CHUNK_TRAVEL = 0.25
+#: contact calls per timing sample, and samples (the best one is kept).
+CONTACT_CALLS = 20
+CONTACT_REPS = 3
+
+
+def _peak_rss_mib() -> float:
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return rss / 1024.0 if sys.platform != "darwin" else rss / 2**20
+
+
+def case_config(config: dict, start: float = DEFAULT_START,
+                travel: float = DEFAULT_TRAVEL) -> dict:
+    """The config of the benchmark stretch (validated copy).
+
+    The particles are placed ``start`` mm ahead and the rail's fine stretch is shifted
+    by the same distance (same length, so the same element count as the paper case);
+    ``wheel.travel = travel`` (mm).
+    """
+    from .config import validate
+
+    cfg = copy.deepcopy(config)
+    shift = float(start) - float(cfg["particles"]["start"])
+    cfg["particles"]["start"] = float(start)
+    cfg["rail"]["fine_x_min"] = float(cfg["rail"]["fine_x_min"]) + shift
+    cfg["rail"]["fine_x_max"] = float(cfg["rail"]["fine_x_max"]) + shift
+    cfg["wheel"]["travel"] = float(travel)
+    return validate(cfg)
+
+
+@numba.njit(cache=True)
+def _contact_calls(n, rebuild, dt, st, acc, ws, wp, cd, mass):
+    """Call the step's contact routine ``n`` times (rebuilding the pairs if ``rebuild``)."""
+    for _ in range(n):
+        ws[wr.W_P_REBUILD] = 1.0 if rebuild else 0.0
+        wr.finish_step(dt, st, acc, ws, wp, cd, mass)
+
+
+def _copies(setup, st, ws):
+    """Copies of everything the contact call changes: state arrays, acc, ws, contact data."""
+    cd = setup.cd._replace(**{k: v.copy() for k, v in setup.cd._asdict().items()
+                              if isinstance(v, np.ndarray)})
+    arrays = st.arrays()
+    arrays = arrays._replace(**{k: v.copy() for k, v in arrays._asdict().items()})
+    return arrays, st.acc.copy(), ws.copy(), cd
+
+
+def time_contact(setup, st, ws, calls: int = CONTACT_CALLS,
+                 reps: int = CONTACT_REPS) -> tuple[float, float]:
+    """Seconds per contact call at the current state, and the extra of a pair rebuild.
+
+    Works on copies (``st``, ``ws`` and ``setup.cd`` are not changed); the positions stay
+    put, so the plain calls do not rebuild. Best of ``reps`` samples of ``calls`` calls.
+    """
+    sv = setup.solver
+    per = {}
+    for rebuild in (False, True):
+        best = np.inf
+        for _ in range(reps):
+            arrays, acc, ws_c, cd = _copies(setup, st, ws)
+            n = calls if not rebuild else max(1, calls // 4)
+            t0 = time.perf_counter()
+            _contact_calls(n, rebuild, sv.dt, arrays, acc, ws_c, setup.wp, cd, sv.bulk.mass)
+            best = min(best, (time.perf_counter() - t0) / n)
+        per[rebuild] = best
+    return per[False], max(0.0, per[True] - per[False])
+
+
+def run_case_benchmark(case: str = DEFAULT_CASE, travel: float = DEFAULT_TRAVEL,
+                       config: dict | None = None, start: float = DEFAULT_START,
+                       threads: int | None = None) -> dict:
+    """Run the case benchmark (preload and ``travel`` mm); returns a JSON-ready dict.
+
+    Parameters
+    ----------
+    case : configured case name.
+    travel : mm of wheel travel after the preload.
+    config : validated config (default: the paper's); its ``wheel.travel`` is the full
+        case's travel for the projection.
+    start : mm, where the particle is placed for the stretch (:func:`case_config`).
+    threads : numba threads (default: the current setting, as ``sandrepro run``).
+    """
+    from .config import default_config_path, load
+
+    if config is None:
+        config = load(default_config_path())
+    full_travel = float(config["wheel"]["travel"])
+    if threads:
+        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    t0 = time.perf_counter()
+    cfg = case_config(config, start, travel)
+    setup = wr.build(cfg, case)
+    t_build = time.perf_counter() - t0
+    sv = setup.solver
+    n_el = sv.model.n_triangles + sv.model.n_cohesive
+    # warm-up on copies: compiles (or loads from the cache) the step loop and the timer
+    t0 = time.perf_counter()
+    warm = copy.copy(setup)
+    st_w = sv.initial_state()
+    ws_w = wr.initial_wheel_state(warm)
+    warm.cd = _copies(setup, st_w, ws_w)[3]
+    wr.advance(warm, st_w, ws_w, 2, travel_end=np.inf)
+    time_contact(warm, st_w, ws_w, calls=1, reps=1)
+    t_warm = time.perf_counter() - t0
+
+    st = sv.initial_state()
+    ws = wr.initial_wheel_state(setup)
+    t0 = time.perf_counter()
+    pre = wr.settle_preload(setup, st, ws)
+    t_pre = time.perf_counter() - t0
+    n_pre = st.step
+    rebuilds = float(ws[wr.W_REBUILDS])
+    t_c, t_b = time_contact(setup, st, ws)
+    contact_pre = n_pre * t_c + rebuilds * t_b
+    speed = setup.wp.speed
+    per_chunk = max(1, int(round(CHUNK_TRAVEL / (speed * sv.dt))))
+    chunks = []
+    t_roll = 0.0
+    contact_roll = 0.0
+    done = False
+    while not done:
+        s0, n0, r0 = float(ws[wr.W_S]), st.step, float(ws[wr.W_REBUILDS])
+        t0 = time.perf_counter()
+        _, done = wr.advance(setup, st, ws, per_chunk, travel_end=travel)
+        wall = time.perf_counter() - t0
+        if not (np.isfinite(st.x).all() and np.isfinite(ws).all()):
+            raise FloatingPointError(f"non-finite state at step {st.step}, travel "
+                                     f"{ws[wr.W_S]:.3f} mm")
+        steps = st.step - n0
+        t_c, t_b = time_contact(setup, st, ws)
+        contact = steps * t_c + (float(ws[wr.W_REBUILDS]) - r0) * t_b
+        t_roll += wall
+        contact_roll += contact
+        chunks.append({
+            "travel_mm": round(float(ws[wr.W_S]), 4),
+            "steps": int(steps),
+            "steps_per_s": steps / wall,
+            "contact_share": min(1.0, contact / wall),
+            "contact_us_per_call": 1e6 * t_c,
+            "rebuilds": int(float(ws[wr.W_REBUILDS]) - r0),
+            "deleted_cohesive": int(st.deleted.sum()),
+        })
+        if s0 >= float(ws[wr.W_S]) and steps == 0:
+            break
+    n_roll = st.step - n_pre
+    roll_rate = n_roll / t_roll
+    total_wall = t_pre + t_roll
+    accel = setup.wp.accel_time
+    roll_full = int(math.ceil((full_travel / speed + 0.5 * accel) / sv.dt))
+    first = next((c["travel_mm"] for c in chunks if c["deleted_cohesive"] > 0), None)
+    n_coh = setup.particle_cohesive
+    return {
+        "problem": (f"{case}: particle at {start:g} mm, rail fine stretch moved with it, "
+                    f"preload then {travel:g} mm of travel"),
+        "case": case,
+        "start_mm": float(start),
+        "travel_mm": float(travel),
+        "n_nodes": sv.model.n_nodes,
+        "n_triangles": sv.model.n_triangles,
+        "n_rail_triangles": setup.n_rail_triangles,
+        "n_cohesive": sv.model.n_cohesive,
+        "dt_s": sv.dt,
+        "threads": numba.get_num_threads(),
+        "numba_threading_layer": numba.threading_layer(),
+        "build_s": t_build,
+        "warmup_s": t_warm,
+        "preload_steps": int(n_pre),
+        "preload_wall_s": t_pre,
+        "rolling_steps": int(n_roll),
+        "rolling_wall_s": t_roll,
+        "steps": int(st.step),
+        "wall_s": total_wall,
+        "steps_per_s": st.step / total_wall,
+        "rolling_steps_per_s": roll_rate,
+        "element_updates_per_s": n_el * st.step / total_wall,
+        "contact_share": (contact_pre + contact_roll) / total_wall,
+        "contact_share_preload": contact_pre / t_pre,
+        "contact_share_rolling": contact_roll / t_roll,
+        "deleted_cohesive": int(st.deleted.sum()),
+        "fraction_deleted": float(st.deleted.sum()) / n_coh if n_coh else 0.0,
+        "first_deletion_travel_mm": first,
+        "preload_settled": bool(pre["settled"]),
+        "peak_rss_mib": _peak_rss_mib(),
+        "full_travel_mm": full_travel,
+        "projected_full_steps": int(n_pre + roll_full),
+        "projected_full_wall_s": t_pre + roll_full / roll_rate,
+        "chunks": chunks,
+    }
+
+
+def _print_case(out: dict) -> None:
+    first = out["first_deletion_travel_mm"]
+    first = f" (the first by {first:g} mm of travel)" if first is not None else ""
+    print(f"{out['problem']}: {out['n_triangles']} CPE3 ({out['n_rail_triangles']} rail) + "
+          f"{out['n_cohesive']} cohesive, {out['n_nodes']} nodes, dt = {out['dt_s']:.3g} s, "
+          f"{out['threads']} thread(s)")
+    print(f"build {out['build_s']:.2f} s, warm-up (compile/cache load) {out['warmup_s']:.2f} s")
+    print(f"  preload: {out['preload_steps']} steps in {out['preload_wall_s']:.2f} s; "
+          f"rolling: {out['rolling_steps']} steps in {out['rolling_wall_s']:.2f} s "
+          f"({out['rolling_steps_per_s']:.0f} steps/s); {out['deleted_cohesive']} of "
+          f"{out['n_cohesive']} cohesive deleted{first}")
+    print(f"  {out['steps_per_s']:.0f} steps/s, "
+          f"{out['element_updates_per_s'] / 1e6:.1f} M element-updates/s, contact "
+          f"{100 * out['contact_share']:.1f} % of the wall time (preload "
+          f"{100 * out['contact_share_preload']:.1f} %, rolling "
+          f"{100 * out['contact_share_rolling']:.1f} %)")
+    print(f"  full case ({out['full_travel_mm']:g} mm): {out['projected_full_steps']} steps, "
+          f"projected {out['projected_full_wall_s']:.0f} s wall")
+    print(f"peak memory (maxrss) {out['peak_rss_mib']:.0f} MiB")
+
+
 def main(which: str, as_json: bool = False, steps: int | None = None,
-         threads: list[int] | None = None) -> int:
-    """CLI entry of ``sandrepro bench``; only ``solver`` exists."""
+         threads: list[int] | None = None, case: str | None = None,
+         travel: float | None = None, config: dict | None = None) -> int:
+    """CLI entry of ``sandrepro bench``: ``solver`` or ``case``."""
+    if which == "case":
+        out = run_case_benchmark(case or DEFAULT_CASE,
+                                 DEFAULT_TRAVEL if travel is None else travel, config,
+                                 threads=threads[0] if threads else None)
+        if as_json:
+            print(json.dumps(out, indent=2))
+        else:
+            _print_case(out)
+        return 0
     if which != "solver":
-        raise ValueError(f"unknown benchmark {which!r}; known: solver")
+        raise ValueError(f"unknown benchmark {which!r}; known: solver, case")
     out = run_benchmark(steps or DEFAULT_STEPS, threads)
     if as_json:
         print(json.dumps(out, indent=2))

@@ -221,7 +221,9 @@ def cmd_verify(args) -> int:
 def cmd_bench(args) -> int:
     from . import bench
 
-    return bench.main(args.which, as_json=args.json, steps=args.steps, threads=args.threads)
+    config = _load_config(args.config) if args.which == "case" else None
+    return bench.main(args.which, as_json=args.json, steps=args.steps, threads=args.threads,
+                      case=args.case, travel=args.travel, config=config)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -269,12 +271,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_verify)
 
     s = sub.add_parser("bench", help="performance benchmarks")
-    s.add_argument("which", choices=["solver"], help="which benchmark")
+    s.add_argument("which", choices=["solver", "case"],
+                   help="solver: 10 mm cohesive disc; case: a paper case through its crushing")
     s.add_argument("--json", action="store_true")
-    s.add_argument("--steps", type=int, default=None, help="time steps to run")
+    s.add_argument("--steps", type=int, default=None, help="time steps to run (solver)")
     s.add_argument(
-        "--threads", type=int, nargs="+", default=None, help="thread counts (default 1 2)"
+        "--threads", type=int, nargs="+", default=None,
+        help="thread counts (solver, default 1 2); case: the first (default: numba's)",
     )
+    s.add_argument("--case", default=None,
+                   help="case to run (case; default size_0.71mm_traction)")
+    s.add_argument("--travel", type=float, default=None,
+                   help="mm of wheel travel after the preload (case; default 10)")
     s.set_defaults(func=cmd_bench)
     return p
 
