@@ -44,6 +44,7 @@ import numba
 import numpy as np
 
 from . import wheel_rail as wr
+from .explicit import ACC_TIME
 
 DEFAULT_STEPS = 2000
 
@@ -249,7 +250,10 @@ def _copies(setup, st, ws):
                               if isinstance(v, np.ndarray)})
     arrays = st.arrays()
     arrays = arrays._replace(**{k: v.copy() for k, v in arrays._asdict().items()})
-    return arrays, st.acc.copy(), ws.copy(), cd
+    acc = st.acc.copy()
+    # past the preload, so that the timed call does not include the preload damping
+    acc[ACC_TIME] = max(acc[ACC_TIME], setup.wp.preload_time + setup.solver.dt)
+    return arrays, acc, ws.copy(), cd
 
 
 def time_contact(setup, st, ws, calls: int = CONTACT_CALLS,
