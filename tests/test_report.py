@@ -5,8 +5,10 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
-from synthetic_runs import case_info, paper_like_specs, write_runs
+import xarray as xr
+from synthetic_runs import Curve, RunSpec, case_info, paper_like_specs, write_run, write_runs
 
 from sandrepro import claims, report
 from sandrepro.datasets import study_dataset
@@ -14,13 +16,15 @@ from sandrepro.datasets import study_dataset
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _build(specs, directory: Path, figures=None, mesh=()):
+def _build(specs, directory: Path, figures=None, mesh=(), **kw):
     paths = write_runs(specs, directory / "runs")
     info = case_info(specs)
     sets = {s: study_dataset(p, s, case_info=info) for s, p in paths.items()}
+    runs = [p for ps in paths.values() for p in ps]
     md = report.build_report(
-        sets, claims.evaluate_claims(sets), figures or {}, directory / "report" / "r.md",
-        directory / "report" / "r.html", mesh_summaries=mesh, config_hash="cfg42",
+        sets, claims.evaluate_claims(sets, runs=runs), figures or {},
+        directory / "report" / "r.md", directory / "report" / "r.html", mesh_summaries=mesh,
+        config_hash="cfg42", runs=runs, **kw,
     )
     return md, sets
 
@@ -46,13 +50,22 @@ def test_report_numbers_come_from_data(tmp_path):
     assert f"{peak_a:.3g}" in row_a and f"{peak_b:.3g}" in row_b
     assert f"{peak_a:.3g}" not in row_b
     # and a verdict that the data contradict changes in the report
-    flipped = _change(specs, "size_2.00mm_traction", peak=0.05, n_fragments=40)
+    flipped = _change(specs, "size_1.00mm_braking", peak=0.5)
     md_c, _ = _build(flipped, tmp_path / "c")
     assert "**reproduced**" in row_a
-    assert "**not reproduced**" in _claim_row(md_c, 2)
-    assert md_c.count("**not reproduced**") >= 1
-    assert "of 9 claims, 9 reproduced" in md_a
+    assert "**not reproduced**" in _claim_row(md_c, 4)
+    assert "of 9 claims, 9 reproduced, 0 partly, 0 not reproduced, 0 not evaluated." in md_a
     assert "of 9 claims, 9 reproduced" not in md_c
+
+
+def test_report_renders_partly_and_counts_it(tmp_path):
+    # the 2 mm traction peak below the 1 mm one: claim 2 holds only in part
+    specs = _change(paper_like_specs(), "size_2.00mm_traction", peak=0.05, n_fragments=40)
+    md, _ = _build(specs, tmp_path)
+    assert "| **partly** |" in _claim_row(md, 2)
+    assert "of 9 claims, 8 reproduced, 1 partly, 0 not reproduced, 0 not evaluated." in md
+    html = (tmp_path / "report" / "r.html").read_text()
+    assert "<strong>partly</strong>" in html
 
 
 def test_diagnostics_table_from_the_runs(tmp_path):
@@ -108,7 +121,8 @@ def test_template_holds_no_result_numbers():
     assert not re.search(r"\d", body), "numbers belong in the data, not in the template"
     fields = set(re.findall(r"\{\{\s*(\w+)\s*\}\}", text))
     assert fields == {"verdict_summary", "claims_table", "thresholds_table", "figures",
-                      "diagnostics_table", "mesh_tables", "provenance"}
+                      "diagnostics_table", "mesh_tables", "provenance", "sensitivity",
+                      "run_times"}
 
 
 def test_simple_markdown_converter():
@@ -119,3 +133,67 @@ def test_simple_markdown_converter():
     assert "<td>1 | 2</td><td>3</td>" in html
     assert "<ul><li>x</li><li>y</li></ul>" in html
     assert '<img src="p.png" alt="f">' in html
+
+
+def _with_attrs(path: Path, **attrs) -> Path:
+    """Rewrite a run file with more global attributes."""
+    with xr.open_dataset(path) as ds:
+        ds = ds.load()
+    ds.attrs.update(attrs)
+    ds.to_netcdf(path, engine="netcdf4")
+    return path
+
+
+def test_run_times_section_lists_every_run_and_the_totals(tmp_path):
+    specs = [dataclasses.replace(s, wall_time_s=100.0 + i) for i, s in
+             enumerate(paper_like_specs())]
+    paths = write_runs(specs, tmp_path / "runs")
+    runs = [p for ps in paths.values() for p in ps]
+    _with_attrs(runs[0], steps=432943, dt_s=1.42e-8, n_rail_triangles=11345)
+    stamp = tmp_path / "build_start.json"
+    stamp.write_text(json.dumps({"started": 1000.0}))
+    assert report.build_elapsed_s(stamp, now=1125.0) == pytest.approx(125.0)
+    assert np.isnan(report.build_elapsed_s(tmp_path / "missing.json"))
+    text = report.run_times_section(runs, build_elapsed=125.0)
+    first = next(line for line in text.splitlines() if line.startswith(f"| {specs[0].name} |"))
+    assert "| 100 | 432943 | 1.42e-08 | 24 | 11345 | 36 | 4.33e+03 |" in first
+    assert text.count("| n/a |") >= len(runs) - 1  # the others have no steps
+    total = sum(100.0 + i for i in range(len(specs)))
+    assert f"- {len(specs)} case runs: {total:.0f} s ({total / 60:.1f} min) in all." in text
+    assert "Whole build, from its start stamp to this report: 125 s (2.1 min)." in text
+    with_extra = report.run_times_section(runs, {"sensitivity: half_speed": runs[1]})
+    assert "| sensitivity: half_speed | 101 |" in with_extra
+    assert "- 1 sensitivity runs: 101 s." in with_extra
+    assert f"Sum of every run: {total + 101:.0f} s" in with_extra
+
+
+def test_sensitivity_section_from_the_run_files(tmp_path):
+    base = RunSpec("size", "0.71mm", "traction", Curve(peak=0.10, peak_mm=70.0))
+    half = dataclasses.replace(base, curve=Curve(peak=0.11, peak_mm=74.0), wall_time_s=246.0)
+    fine = dataclasses.replace(base, curve=Curve(peak=0.095, peak_mm=70.0, n_fragments=90))
+    p0 = write_run(base, tmp_path / "base.nc")
+    p1 = write_run(half, tmp_path / "half_speed.nc", seed=1)
+    p2 = write_run(fine, tmp_path / "fine_rail.nc", seed=2)
+    sens = {"case": base.name, "base": p0, "variants": {
+        "half_speed": {"path": p1, "set": {"simulation.wheel_speed": 10000.0}},
+        "fine_rail": {"path": p2, "set": {"rail.fine_size": 0.05}}}}
+    text = report.sensitivity_section(sens)
+    rows = {line.split("|")[1].strip(): line for line in text.splitlines()
+            if line.startswith("| ") and not line.startswith("| run")}
+    s0, s1 = report.run_summary(p0), report.run_summary(p1)
+    assert s0["x_at_peak_mm"] == pytest.approx(70.0, abs=0.5)
+    assert s1["peak_mu"] == pytest.approx(0.11, rel=1e-3)
+    change = 100 * (s1["peak_mu"] / s0["peak_mu"] - 1)
+    assert f"| {change:+.1f} % |" in rows["half_speed"]
+    assert "`simulation.wheel_speed` = 10000.0" in rows["half_speed"]
+    assert "| 100 |" in rows["base"] and "| 90 |" in rows["fine_rail"]
+    assert "| 246 |" in rows["half_speed"]
+    assert f"moves by at most {abs(change):.1f} % (`half_speed`)" in text
+    assert "No sensitivity runs" in report.sensitivity_section(None)
+    # in the report
+    md, _ = _build([s for s in paper_like_specs() if s.study == "size"], tmp_path / "r",
+                   sensitivity=sens)
+    section = md.split("## Sensitivity", 1)[1].split("\n## ", 1)[0]
+    assert "half_speed" in section and f"{change:+.1f} %" in section
+    times = md.split("## Run times", 1)[1].split("\n## ", 1)[0]
+    assert "| sensitivity: fine_rail |" in times and "- 2 sensitivity runs:" in times

@@ -5,7 +5,8 @@ Each ``claim_N(datasets, ...)`` takes the study datasets (:func:`sandrepro.datas
 returns::
 
     {"id": N, "claim": text, "paper": what the paper reports, "ours": what our data give,
-     "verdict": "reproduced" | "not reproduced" | "not evaluated", "numbers": {...}}
+     "verdict": "reproduced" | "partly" | "not reproduced" | "not evaluated",
+     "numbers": {...}}
 
 Every verdict is computed from the data against the thresholds below, which are module
 constants and keyword arguments of each claim function; nothing is decided in advance. A
@@ -18,25 +19,68 @@ Quantities (wheel displacement x in mm, mu dimensionless):
 * normalised peak: the largest ``mu_normalised`` = mu / (the case's final fragment count),
   the paper's normalisation ("divided by the total number of fragments for each case");
 * x at fraction f of the peak: the first x where mu >= f * peak;
-* spread of a set of peaks: (max - min) / mean;
+* max/min of a set of peaks: the largest over the smallest (inf if the smallest is <= 0);
 * coefficient of variation (CV): standard deviation (ddof 0) / mean;
-* end level: the mean mu over the last ``END_WINDOW_MM`` of travel.
+* end level: the mean mu over the last ``END_WINDOW_MM`` of travel;
+* fragment displacement along the rail: x of a fragment's area-weighted centroid at the
+  last snapshot minus x of the centroid of the same triangles at the first snapshot (the end
+  of the preload, before rolling), from the run files (:func:`fragment_displacement`).
+
+Verdict rules (the constants are named in capitals):
+
+1. Reproduced if, for every complete case with a broken particle, the mean |mu| over the
+   fracture stage (from first contact, ``FIRST_CONTACT_MM`` or the first deleted cohesive
+   element if earlier, until ``BROKEN_FRACTION`` of them are deleted) is below
+   ``NEGLIGIBLE_RATIO`` (10 %) of the peak mu after it; else not reproduced.
+2. Two parts: (a) the traction peaks rise strictly with the diameter; (b) the normalised
+   curves converge: CV of the normalised peaks < ``CONVERGE_CV_FACTOR`` x CV of the raw peaks.
+   Both: reproduced; one: partly; none: not reproduced.
+3. Three parts: (a) for every size run under both operations, mu reaches
+   ``RISE_FRACTION`` of its peak later under braking than under traction; (b) under braking,
+   every particle of the smaller half of the sizes reaches ``PLATEAU_FRACTION`` of its peak
+   before any of the larger half (the issue's metric); (c) the normalised braking curves
+   overlap (the CV test of claim 2). All: reproduced; some: partly; none: not reproduced.
+4. The ratio of the mean per-fragment (normalised) peaks, traction over braking, over the
+   sizes run in both, against the paper's ``CLAIM4_PAPER_RATIO`` (0.0010 / 0.00025 = 4):
+   reproduced if within a factor ``CLAIM4_RATIO_FACTOR`` of it (2 to 8); partly if above
+   ``CLAIM4_MIN_RATIO`` (1: traction still higher) but outside that band; else not
+   reproduced.
+5. Reproduced if max/min of the traction peaks over the aspect ratios is below
+   ``SHAPE_MAX_MIN_RATIO`` (1.25); else not reproduced.
+6. Two parts, under braking, cases of aspect >= ``ELONGATED_ASPECT`` (3:1, 4:1) against the
+   others (1:1, 2:1): (a) higher: the mean peak of the elongated above that of the round;
+   (b) later: the mean x where mu first reaches ``PEAK_REACH_FRACTION`` of its peak larger
+   for the elongated. Both: reproduced; one: partly; none: not reproduced.
+7. Reproduced if max/min of the traction peaks of the number cases is at most
+   ``NUMBER_MAX_MIN_RATIO`` (1.2: within 20 %); else not reproduced.
+8. Reproduced if the single particle's end level under braking over the largest end level of
+   the multi-particle cases exceeds ``CLAIM8_MIN_RATIO``; else not reproduced.
+9. Reproduced if the mean fragment displacement along the rail (over the fragments of a case,
+   then over the complete cases of an operation whose last snapshot lies within
+   ``SNAPSHOT_END_TOLERANCE_MM`` of the end of travel) is larger under braking than under
+   traction by more than ``CLAIM9_MIN_DIFFERENCE_MM`` (one particle element); else not
+   reproduced. The share of fragments ahead of the wheel contact point at the end is
+   reported alongside (``numbers``), without a threshold.
 """
 
 from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
+from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
-from .datasets import NORMALISED_VARIABLE, select_operation
+from .datasets import NORMALISED_VARIABLE, has_snapshots, select_operation
 
 REPRODUCED = "reproduced"
+PARTLY = "partly"
 NOT_REPRODUCED = "not reproduced"
 NOT_EVALUATED = "not evaluated"
+#: Every verdict, best first (the report counts them in this order).
+VERDICTS = (REPRODUCED, PARTLY, NOT_REPRODUCED, NOT_EVALUATED)
 
 # --- thresholds (every one is an argument of the claim that uses it) ---------------------------
 
@@ -47,9 +91,9 @@ FIRST_CONTACT_MM = 42.0
 #: The first-contact (fracture) stage ends when this share of cohesive elements is deleted
 #: (claim 1): afterwards the wheel rolls on fragments.
 BROKEN_FRACTION = 0.5
-#: Claim 1: "negligible" = mean |mu| in the first-contact window below this fraction of the
+#: Claim 1: "negligible" = mean |mu| over the fracture stage below this fraction of the
 #: peak mu reached after it.
-NEGLIGIBLE_RATIO = 0.2
+NEGLIGIBLE_RATIO = 0.10
 #: Claims 2, 3: normalised curves "converge"/"overlap" = the CV of the normalised peaks is
 #: below this fraction of the CV of the raw peaks.
 CONVERGE_CV_FACTOR = 0.5
@@ -57,32 +101,35 @@ CONVERGE_CV_FACTOR = 0.5
 RISE_FRACTION = 0.5
 #: Claim 3: a curve has "reached its plateau" where mu first reaches this fraction of its peak.
 PLATEAU_FRACTION = 0.9
-#: Claim 4: traction per-fragment peak over braking per-fragment peak must exceed this.
+#: What the paper reports (section 3; Fig. 5(b) and 6(b) for the per-fragment peaks).
+PAPER_PER_FRAGMENT_PEAK = {"traction": 0.0010, "braking": 0.00025}
+#: Claim 4: the paper's per-fragment peak ratio, traction over braking (about 4).
+CLAIM4_PAPER_RATIO = PAPER_PER_FRAGMENT_PEAK["traction"] / PAPER_PER_FRAGMENT_PEAK["braking"]
+#: Claim 4: reproduced when our ratio is within this factor of the paper's (2 to 8).
+CLAIM4_RATIO_FACTOR = 2.0
+#: Claim 4: partly when our ratio is above this (traction higher) but outside the band.
 CLAIM4_MIN_RATIO = 1.0
-#: Claims 5, 7: "barely changes"/"coincide" = spread of the peaks below this.
-SPREAD_TOLERANCE = 0.25
+#: Claim 5: "barely changes" = max/min of the traction peaks over the shapes below this.
+SHAPE_MAX_MIN_RATIO = 1.25
 #: Claim 6: particles of at least this aspect ratio count as elongated (3:1, 4:1), the others
 #: as round (1:1, 2:1).
 ELONGATED_ASPECT = 2.5
 #: Claim 6: "reaches its peak" at the first x where mu >= this fraction of the peak.
 PEAK_REACH_FRACTION = 0.95
+#: Claim 7: "coincide" = max/min of the traction peaks of Cases 1-3 at most this (20 %).
+NUMBER_MAX_MIN_RATIO = 1.2
 #: Claim 8: the end level is the mean mu over the last this many mm of travel.
 END_WINDOW_MM = 10.0
 #: Claim 8: the single particle's end level over the largest of the others must exceed this.
 CLAIM8_MIN_RATIO = 1.0
-#: Claim 9: traction leaves fragments behind = mean share of fragments ahead of the wheel
-#: contact point at the end at most this; braking pushes them ahead = at least
-#: ``CLAIM9_BRAKING_AHEAD_MIN``.
-CLAIM9_TRACTION_AHEAD_MAX = 0.5
-CLAIM9_BRAKING_AHEAD_MIN = 0.5
+#: Claim 9: the mean fragment displacement along the rail (mm) under braking must exceed the
+#: one under traction by more than this (one particle element: less is not resolved).
+CLAIM9_MIN_DIFFERENCE_MM = 0.1
 #: Claim 9: the last snapshot must be within this many mm of the end of travel.
 SNAPSHOT_END_TOLERANCE_MM = 10.0
 #: A monotonic trend needs at least this many cases; a comparison at least MIN_COMPARE_CASES.
 MIN_TREND_CASES = 3
 MIN_COMPARE_CASES = 2
-
-#: What the paper reports (section 3; Fig. 5(b) and 6(b) for the per-fragment peaks).
-PAPER_PER_FRAGMENT_PEAK = {"traction": 0.0010, "braking": 0.00025}
 
 CLAIMS = {
     1: "The enhancement during the first wheel-particle contact is negligible; it rises once "
@@ -113,7 +160,7 @@ PAPER = {
     7: "Fig. 11(a): the three cases coincide.",
     8: "Fig. 11(b): Case 1 ends with a higher enhancement than Cases 2 and 3.",
     9: "Fig. 4(c), 4(f), 12: traction passes the fragments; braking holds most of them ahead "
-       "of the wheel to the end.",
+       "of the wheel to the end (pushed along the rail).",
 }
 
 
@@ -151,6 +198,18 @@ def _not_evaluated(cid: int, reason: str, **numbers) -> dict:
 
 def _verdict(ok: bool) -> str:
     return REPRODUCED if ok else NOT_REPRODUCED
+
+
+def _parts_verdict(parts: Mapping[str, bool]) -> str:
+    """Reproduced if every part holds, partly if some do, not reproduced if none does."""
+    held = [bool(v) for v in parts.values()]
+    if all(held):
+        return REPRODUCED
+    return PARTLY if any(held) else NOT_REPRODUCED
+
+
+def _yes(v: bool) -> str:
+    return "yes" if v else "no"
 
 
 class _Missing(Exception):
@@ -249,9 +308,10 @@ def _cv(v: np.ndarray) -> float:
     return float(np.std(v) / abs(m)) if m != 0 else math.nan
 
 
-def _spread(v: np.ndarray) -> float:
-    m = float(np.mean(v))
-    return float((np.max(v) - np.min(v)) / abs(m)) if m != 0 else math.nan
+def _max_min(v: np.ndarray) -> float:
+    """Largest over smallest value (inf when the smallest is <= 0)."""
+    lo, hi = float(np.min(v)), float(np.max(v))
+    return hi / lo if lo > 0 else math.inf
 
 
 def _by_label(ds: xr.Dataset, values) -> dict:
@@ -311,8 +371,8 @@ def claim_1(
     worst = ratios[worst_name]["ratio"]
     ok = worst < negligible_ratio
     ours = (
-        f"mean |mu| during first contact / later peak: at most {_g(worst)} ({worst_name}) "
-        f"over {len(ratios)} cases; threshold {negligible_ratio:g}"
+        f"mean |mu| over the fracture stage / later peak: at most {_g(worst)} ({worst_name}) "
+        f"over {len(ratios)} cases (needs < {negligible_ratio:g} for every case)"
     )
     if skipped:
         ours += f"; {len(skipped)} cases skipped"
@@ -341,8 +401,9 @@ def claim_2(
 ) -> dict:
     """Claim 2: traction peaks grow with size; normalised peaks converge.
 
-    Reproduced if the peak mu increases strictly with the diameter and the CV of the
-    normalised peaks is below ``converge_factor`` times the CV of the raw peaks.
+    Two parts: (a) the peak mu increases strictly with the diameter; (b) the CV of the
+    normalised peaks is below ``converge_factor`` times the CV of the raw peaks. Both hold:
+    reproduced; one: partly; none: not reproduced.
     """
     try:
         ds = _cases(datasets, "size", "traction", min_cases)
@@ -352,18 +413,18 @@ def claim_2(
     conv = _convergence(ds, converge_factor)
     raw = _peaks(ds)
     monotonic = bool(np.all(np.diff(raw) > 0))
-    ok = monotonic and conv["converge"]
+    parts = {"a_peaks_rise_with_size": monotonic, "b_normalised_converge": conv["converge"]}
     sizes = size_of(ds)
     chain = " < ".join(f"{_g(p)} ({_g(d)} mm)" for p, d in zip(raw, sizes)) if monotonic else (
         ", ".join(f"{_g(d)} mm: {_g(p)}" for p, d in zip(raw, sizes)))
     ours = (
-        f"peaks {chain} (monotonic: {'yes' if monotonic else 'no'}); CV of normalised peaks "
+        f"peaks {chain} (monotonic: {_yes(monotonic)}); CV of normalised peaks "
         f"{_g(conv['cv_normalised'])} vs raw {_g(conv['cv_raw'])} (converge if < "
-        f"{converge_factor:g} x raw: {'yes' if conv['converge'] else 'no'})"
+        f"{converge_factor:g} x raw: {_yes(conv['converge'])})"
     )
     numbers = {**conv, "diameters_mm": [_f(d) for d in sizes], "monotonic": monotonic,
-               "converge_factor": converge_factor}
-    return _result(2, _verdict(ok), ours, numbers)
+               "converge_factor": converge_factor, "parts": parts}
+    return _result(2, _parts_verdict(parts), ours, numbers)
 
 
 def claim_3(
@@ -375,13 +436,14 @@ def claim_3(
 ) -> dict:
     """Claim 3: braking rises later; small sizes plateau early, big keep rising; overlap.
 
-    Three parts, all needed:
+    Three parts:
     (a) for every size run in both operations, the x where mu first reaches
     ``rise_fraction`` of its peak is larger under braking;
     (b) under braking, the x where mu first reaches ``plateau_fraction`` of its peak is
     smaller for every particle of the smaller half of the sizes than for any of the larger
     half;
     (c) the normalised braking curves overlap (CV test of claim 2).
+    All hold: reproduced; some: partly; none: not reproduced.
     """
     try:
         brk = _cases(datasets, "size", "braking", min_cases)
@@ -402,7 +464,8 @@ def claim_3(
     part_b = bool(half > 0 and np.nanmax(small) < np.nanmin(big))
     conv = _convergence(brk, converge_factor)
     part_c = conv["converge"]
-    ok = part_a and part_b and part_c
+    parts = {"a_rise_later": part_a, "b_small_plateau_early": part_b,
+             "c_normalised_overlap": part_c}
     ours = (
         "rise (mu >= {rf:g} peak) braking vs traction: {rises} (later: {a}); "
         "plateau ({pf:g} peak) at {plat} (small before big: {b}); normalised CV {cvn} vs raw "
@@ -410,11 +473,11 @@ def claim_3(
     ).format(
         rf=rise_fraction,
         rises=", ".join(f"{lb} {_g(rise_b[lb])}/{_g(rise_t[lb])} mm" for lb in common),
-        a="yes" if part_a else "no",
+        a=_yes(part_a),
         pf=plateau_fraction,
         plat=", ".join(f"{lb} {_g(p)} mm" for lb, p in zip(map(str, brk["label"].values), plateau)),
-        b="yes" if part_b else "no",
-        cvn=_g(conv["cv_normalised"]), cvr=_g(conv["cv_raw"]), c="yes" if part_c else "no",
+        b=_yes(part_b),
+        cvn=_g(conv["cv_normalised"]), cvr=_g(conv["cv_raw"]), c=_yes(part_c),
     )
     numbers = {
         "rise_braking_mm": {k: _f(v) for k, v in rise_b.items()},
@@ -423,17 +486,24 @@ def claim_3(
         "plateau_mm": _by_label(brk, plateau),
         "small_plateau_first": part_b,
         **{f"braking_{k}": v for k, v in conv.items()},
-        "parts": {"a_rise_later": part_a, "b_small_plateau_early": part_b,
-                  "c_normalised_overlap": part_c},
+        "parts": parts,
     }
-    return _result(3, _verdict(ok), ours, numbers)
+    return _result(3, _parts_verdict(parts), ours, numbers)
 
 
-def claim_4(datasets: Mapping, min_ratio: float = CLAIM4_MIN_RATIO) -> dict:
-    """Claim 4: the per-fragment traction peak exceeds the braking one.
+def claim_4(
+    datasets: Mapping,
+    paper_ratio: float = CLAIM4_PAPER_RATIO,
+    ratio_factor: float = CLAIM4_RATIO_FACTOR,
+    min_ratio: float = CLAIM4_MIN_RATIO,
+) -> dict:
+    """Claim 4: the per-fragment traction peak exceeds the braking one, by about 4.
 
-    Over the sizes run in both operations, the mean normalised peak under traction over the
-    mean under braking must exceed ``min_ratio``.
+    Over the sizes run in both operations, the ratio of the mean normalised peak under
+    traction to the mean under braking: reproduced if it lies within a factor
+    ``ratio_factor`` of ``paper_ratio`` (``paper_ratio / ratio_factor`` to
+    ``paper_ratio * ratio_factor``), partly if it is above ``min_ratio`` but outside that
+    band, not reproduced otherwise.
     """
     try:
         trc = _cases(datasets, "size", "traction", 1)
@@ -448,45 +518,54 @@ def claim_4(datasets: Mapping, min_ratio: float = CLAIM4_MIN_RATIO) -> dict:
     mt = float(np.mean([pt[lb] for lb in common]))
     mb = float(np.mean([pb[lb] for lb in common]))
     ratio = mt / mb if mb > 0 else math.inf
-    ok = ratio > min_ratio
-    paper_ratio = PAPER_PER_FRAGMENT_PEAK["traction"] / PAPER_PER_FRAGMENT_PEAK["braking"]
+    lo, hi = paper_ratio / ratio_factor, paper_ratio * ratio_factor
+    if lo <= ratio <= hi:
+        verdict = REPRODUCED
+    elif ratio > min_ratio:
+        verdict = PARTLY
+    else:
+        verdict = NOT_REPRODUCED
     ours = (
         f"per-fragment peak traction {_g(mt)} vs braking {_g(mb)} (mean over "
-        f"{', '.join(common)}): ratio {_g(ratio)} (paper {_g(paper_ratio)}; needs > {min_ratio:g})"
+        f"{', '.join(common)}): ratio {_g(ratio)} (paper {_g(paper_ratio)}; reproduced within "
+        f"{_g(lo)} to {_g(hi)}, partly if > {min_ratio:g})"
     )
+    per_size = {lb: _f(pt[lb] / pb[lb]) if pb[lb] > 0 else None for lb in common}
     numbers = {
         "traction_normalised_peaks": {lb: _f(pt[lb]) for lb in common},
         "braking_normalised_peaks": {lb: _f(pb[lb]) for lb in common},
+        "ratio_per_size": per_size,
         "traction_mean": _f(mt), "braking_mean": _f(mb), "ratio": _f(ratio),
         "paper_traction": PAPER_PER_FRAGMENT_PEAK["traction"],
         "paper_braking": PAPER_PER_FRAGMENT_PEAK["braking"], "paper_ratio": paper_ratio,
-        "min_ratio": min_ratio,
+        "band": [lo, hi], "min_ratio": min_ratio,
     }
-    return _result(4, _verdict(ok), ours, numbers)
+    return _result(4, verdict, ours, numbers)
 
 
-def _spread_claim(cid: int, datasets: Mapping, study: str, operation: str, tolerance: float,
-                  min_cases: int, key) -> dict:
+def _max_min_claim(cid: int, datasets: Mapping, study: str, operation: str, max_ratio: float,
+                   inclusive: bool, min_cases: int, key) -> dict:
     try:
         ds = _cases(datasets, study, operation, min_cases)
         ds = _sorted(ds, key(ds))
     except _Missing as exc:
         return _not_evaluated(cid, str(exc))
     peaks = _peaks(ds)
-    spread = _spread(peaks)
-    ok = bool(spread < tolerance)
+    ratio = _max_min(peaks)
+    ok = bool(ratio <= max_ratio) if inclusive else bool(ratio < max_ratio)
     ours = (
         f"peaks {', '.join(f'{lb}: {_g(p)}' for lb, p in zip(map(str, ds['label'].values), peaks))}"
-        f"; spread (max - min) / mean = {_g(spread)} (threshold {tolerance:g})"
+        f"; max/min = {_g(ratio)} (needs {'<=' if inclusive else '<'} {max_ratio:g})"
     )
-    numbers = {"peaks": _by_label(ds, peaks), "spread": _f(spread), "tolerance": tolerance}
+    numbers = {"peaks": _by_label(ds, peaks), "max_min_ratio": _f(ratio), "max_ratio": max_ratio}
     return _result(cid, _verdict(ok), ours, numbers)
 
 
-def claim_5(datasets: Mapping, tolerance: float = SPREAD_TOLERANCE,
+def claim_5(datasets: Mapping, max_ratio: float = SHAPE_MAX_MIN_RATIO,
             min_cases: int = MIN_COMPARE_CASES) -> dict:
-    """Claim 5: shape under traction barely matters: spread of the peaks below ``tolerance``."""
-    return _spread_claim(5, datasets, "shape", "traction", tolerance, min_cases, aspect_of)
+    """Claim 5: shape under traction barely matters: max/min of the peaks below ``max_ratio``."""
+    return _max_min_claim(5, datasets, "shape", "traction", max_ratio, False, min_cases,
+                          aspect_of)
 
 
 def claim_6(
@@ -496,9 +575,10 @@ def claim_6(
 ) -> dict:
     """Claim 6: under braking, elongated particles reach a higher peak, later.
 
-    Cases with aspect ratio >= ``elongated_aspect`` are elongated. Reproduced if every
-    elongated peak is above every round one and every elongated case first reaches
-    ``peak_fraction`` of its peak at a larger x than every round one.
+    Cases with aspect ratio >= ``elongated_aspect`` are elongated, the others round. Two
+    parts: (a) the mean peak of the elongated cases is above the mean peak of the round ones;
+    (b) the mean x where mu first reaches ``peak_fraction`` of its peak is larger for the
+    elongated cases. Both: reproduced; one: partly; none: not reproduced.
     """
     try:
         ds = _cases(datasets, "shape", "braking", MIN_COMPARE_CASES)
@@ -512,26 +592,32 @@ def claim_6(
         return _not_evaluated(6, f"needs cases both below and above aspect {elongated_aspect:g}")
     peaks = _peaks(ds)
     at = _reach(ds, peak_fraction)
-    higher = bool(np.min(peaks[long_]) > np.max(peaks[~long_]))
-    later = bool(np.min(at[long_]) > np.max(at[~long_]))
-    ok = higher and later
+    peak_long, peak_round = float(np.mean(peaks[long_])), float(np.mean(peaks[~long_]))
+    at_long, at_round = float(np.mean(at[long_])), float(np.mean(at[~long_]))
+    higher = bool(peak_long > peak_round)
+    later = bool(at_long > at_round)
+    parts = {"a_elongated_higher": higher, "b_elongated_later": later}
     labels = list(map(str, ds["label"].values))
     ours = (
-        f"peaks {', '.join(f'{lb}: {_g(p)}' for lb, p in zip(labels, peaks))} (elongated "
-        f"higher: {'yes' if higher else 'no'}); reached ({peak_fraction:g} peak) at "
-        f"{', '.join(f'{lb}: {_g(a)} mm' for lb, a in zip(labels, at))} (later: "
-        f"{'yes' if later else 'no'})"
+        f"peaks {', '.join(f'{lb}: {_g(p)}' for lb, p in zip(labels, peaks))}; mean elongated "
+        f"{_g(peak_long)} vs round {_g(peak_round)} (higher: {_yes(higher)}); reached "
+        f"({peak_fraction:g} peak) at "
+        f"{', '.join(f'{lb}: {_g(a)} mm' for lb, a in zip(labels, at))}; mean elongated "
+        f"{_g(at_long)} vs round {_g(at_round)} mm (later: {_yes(later)})"
     )
     numbers = {"peaks": _by_label(ds, peaks), "peak_reached_mm": _by_label(ds, at),
-               "aspect": _by_label(ds, aspect), "elongated_higher": higher,
-               "elongated_later": later, "elongated_aspect": elongated_aspect}
-    return _result(6, _verdict(ok), ours, numbers)
+               "aspect": _by_label(ds, aspect), "mean_peak_elongated": _f(peak_long),
+               "mean_peak_round": _f(peak_round), "mean_reached_elongated_mm": _f(at_long),
+               "mean_reached_round_mm": _f(at_round), "elongated_higher": higher,
+               "elongated_later": later, "elongated_aspect": elongated_aspect, "parts": parts}
+    return _result(6, _parts_verdict(parts), ours, numbers)
 
 
-def claim_7(datasets: Mapping, tolerance: float = SPREAD_TOLERANCE,
+def claim_7(datasets: Mapping, max_ratio: float = NUMBER_MAX_MIN_RATIO,
             min_cases: int = MIN_COMPARE_CASES) -> dict:
-    """Claim 7: number cases coincide under traction: spread of the peaks below ``tolerance``."""
-    return _spread_claim(7, datasets, "number", "traction", tolerance, min_cases, count_of)
+    """Claim 7: number cases coincide under traction: max/min of the peaks <= ``max_ratio``."""
+    return _max_min_claim(7, datasets, "number", "traction", max_ratio, True, min_cases,
+                          count_of)
 
 
 def claim_8(
@@ -569,51 +655,162 @@ def claim_8(
     return _result(8, _verdict(ok), ours, numbers)
 
 
+# --- claim 9: fragment displacement from the run files -------------------------------------------
+
+
+def _group_centroids(points: np.ndarray, tri: np.ndarray, inverse: np.ndarray, k: int):
+    """Area-weighted centroids (k, 2) and areas (k,) of triangle groups ``inverse``."""
+    p = points[tri]  # (m, 3, 2)
+    cross = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (
+        p[:, 2, 0] - p[:, 0, 0]) * (p[:, 1, 1] - p[:, 0, 1])
+    area = 0.5 * np.abs(cross)
+    c = p.mean(axis=1)
+    a = np.bincount(inverse, weights=area, minlength=k)
+    w = np.where(a[inverse] > 0, area, 1.0)  # a degenerate group falls back to equal weights
+    wsum = np.bincount(inverse, weights=w, minlength=k)
+    cx = np.bincount(inverse, weights=w * c[:, 0], minlength=k) / wsum
+    cy = np.bincount(inverse, weights=w * c[:, 1], minlength=k) / wsum
+    return np.stack([cx, cy], axis=1), a
+
+
+def fragment_displacement(case: xr.Dataset, index: int = -1, initial: int = 0) -> dict:
+    """Displacement of the fragments along the rail between two snapshots of a run file.
+
+    The fragments are those of snapshot ``index`` (default the last); each one's displacement
+    is the x of its area-weighted centroid at ``index`` minus the x of the centroid of the same
+    triangles at snapshot ``initial`` (default the first: the end of the preload).
+
+    Returns
+    -------
+    dict
+        ``mean_dx`` (mm, mean over the fragments), ``area_mean_dx`` (mm, weighted by fragment
+        area), ``n_fragments``, ``fraction_ahead`` (share of fragments whose centroid is
+        ahead of the wheel contact point, x > wheel-centre x), ``wheel_displacement`` and
+        ``initial_wheel_displacement`` (mm, at the two snapshots); NaN without snapshots.
+    """
+    nan = {"mean_dx": math.nan, "area_mean_dx": math.nan, "n_fragments": 0,
+           "fraction_ahead": math.nan, "wheel_displacement": math.nan,
+           "initial_wheel_displacement": math.nan}
+    if not has_snapshots(case) or case.sizes["snapshot"] < 2:
+        return nan
+    tri = np.asarray(case["triangles"].values, dtype=np.int64)
+    x0 = np.asarray(case["particle_x"].isel(snapshot=initial).values, dtype=float)
+    x1 = np.asarray(case["particle_x"].isel(snapshot=index).values, dtype=float)
+    frag = np.asarray(case["fragment_id"].isel(snapshot=index).values, dtype=np.int64)
+    ids, inverse = np.unique(frag, return_inverse=True)
+    c0, _ = _group_centroids(x0, tri, inverse, ids.size)
+    c1, area = _group_centroids(x1, tri, inverse, ids.size)
+    dx = c1[:, 0] - c0[:, 0]
+    wheel_x = float(case["snapshot_wheel_centre"].isel(snapshot=index).values[0])
+    return {
+        "mean_dx": float(dx.mean()),
+        "area_mean_dx": float(np.sum(dx * area) / area.sum()) if area.sum() > 0 else math.nan,
+        "n_fragments": int(ids.size),
+        "fraction_ahead": float(np.mean(c1[:, 0] > wheel_x)),
+        "wheel_displacement": float(case["snapshot_wheel_displacement"].isel(snapshot=index)),
+        "initial_wheel_displacement": float(
+            case["snapshot_wheel_displacement"].isel(snapshot=initial)),
+    }
+
+
+RunSource = str | Path | xr.Dataset
+
+
+def _run_map(runs: Mapping[str, RunSource] | Iterable[RunSource] | None) -> dict[str, RunSource]:
+    """``{case name: run file or Dataset}`` from a mapping or a list (names from ``case``)."""
+    if runs is None:
+        return {}
+    if isinstance(runs, Mapping):
+        return dict(runs)
+    out = {}
+    for r in runs:
+        if isinstance(r, xr.Dataset):
+            out[str(r.attrs.get("case"))] = r
+        else:
+            with xr.open_dataset(r) as ds:
+                out[str(ds.attrs.get("case", Path(r).stem))] = r
+    return out
+
+
+def _displacement_of(source: RunSource) -> dict:
+    if isinstance(source, xr.Dataset):
+        return fragment_displacement(source)
+    with xr.open_dataset(source) as ds:
+        return fragment_displacement(ds)
+
+
 def claim_9(
     datasets: Mapping,
-    traction_ahead_max: float = CLAIM9_TRACTION_AHEAD_MAX,
-    braking_ahead_min: float = CLAIM9_BRAKING_AHEAD_MIN,
+    runs: Mapping[str, RunSource] | Iterable[RunSource] | None = None,
+    min_difference_mm: float = CLAIM9_MIN_DIFFERENCE_MM,
     end_tolerance_mm: float = SNAPSHOT_END_TOLERANCE_MM,
 ) -> dict:
     """Claim 9: rolling leaves fragments behind, sliding pushes them ahead.
 
-    From the last snapshot of every complete case with snapshots (within
-    ``end_tolerance_mm`` of the end of travel): the share of fragments whose centroid is
-    ahead of the wheel contact point (x > wheel-centre x). Reproduced if its mean is at
-    most ``traction_ahead_max`` under traction and at least ``braking_ahead_min`` under
-    braking.
+    For every complete case of the study datasets whose run file is in ``runs``
+    (``{case: path or Dataset}`` or a list of run files) and whose last snapshot is within
+    ``end_tolerance_mm`` of the end of travel: the mean displacement of its fragments along
+    the rail (:func:`fragment_displacement`). Reproduced if the mean over the braking cases
+    exceeds the mean over the traction cases by more than ``min_difference_mm``. The share
+    of fragments ahead of the wheel contact point at the end is reported as well.
     """
-    shares: dict[str, dict[str, float]] = {"traction": {}, "braking": {}}
+    sources = _run_map(runs)
+    dx: dict[str, dict[str, dict]] = {"traction": {}, "braking": {}}
+    skipped: dict[str, str] = {}
     for study in ("size", "shape", "number"):
         ds = datasets.get(study) if datasets else None
-        if ds is None or "final_fraction_ahead" not in ds:
+        if ds is None:
             continue
         travel = float(ds.attrs.get("travel_mm", _x(ds)[-1]))
         for i, name in enumerate(map(str, ds["case"].values)):
             op = str(ds["operation"].values[i])
-            share = float(ds["final_fraction_ahead"].values[i])
-            at = float(ds["final_snapshot_displacement"].values[i])
             complete = bool(ds["complete"].values[i]) if "complete" in ds else True
-            if (op in shares and complete and math.isfinite(share)
-                    and at >= travel - end_tolerance_mm):
-                shares[op][name] = share
-    missing = [op for op, v in shares.items() if not v]
+            if op not in dx:
+                continue
+            if not complete:
+                skipped[name] = "unfinished"
+                continue
+            if name not in sources:
+                skipped[name] = "no run file"
+                continue
+            d = _displacement_of(sources[name])
+            if not math.isfinite(d["mean_dx"]):
+                skipped[name] = "no fragment snapshots"
+            elif d["wheel_displacement"] < travel - end_tolerance_mm:
+                skipped[name] = f"last snapshot at {_g(d['wheel_displacement'])} mm"
+            else:
+                dx[op][name] = d
+    missing = [op for op, v in dx.items() if not v]
     if missing:
-        return _not_evaluated(
-            9, f"no final fragment snapshot near the end of travel for {' and '.join(missing)}")
-    mt = float(np.mean(list(shares["traction"].values())))
-    mb = float(np.mean(list(shares["braking"].values())))
-    ok = mt <= traction_ahead_max and mb >= braking_ahead_min
-    nt, nb = len(shares["traction"]), len(shares["braking"])
+        reason = (f"no run file with fragment snapshots to the end of travel for "
+                  f"{' and '.join(missing)}")
+        return _not_evaluated(9, reason, skipped=skipped)
+    mean = {op: float(np.mean([d["mean_dx"] for d in v.values()])) for op, v in dx.items()}
+    ahead = {op: float(np.mean([d["fraction_ahead"] for d in v.values()]))
+             for op, v in dx.items()}
+    diff = mean["braking"] - mean["traction"]
+    ok = diff > min_difference_mm
+    nt, nb = len(dx["traction"]), len(dx["braking"])
     ours = (
-        f"share of fragments ahead of the wheel at the end: traction {_g(mt)} "
-        f"({nt} case{'s' * (nt != 1)}, needs <= {traction_ahead_max:g}), braking {_g(mb)} "
-        f"({nb} case{'s' * (nb != 1)}, needs >= {braking_ahead_min:g})"
+        f"mean fragment displacement along the rail: braking {_g(mean['braking'])} mm "
+        f"({nb} case{'s' * (nb != 1)}) vs traction {_g(mean['traction'])} mm "
+        f"({nt} case{'s' * (nt != 1)}), difference {_g(diff)} mm (needs > "
+        f"{min_difference_mm:g}); share of fragments ahead of the wheel at the end: braking "
+        f"{_g(ahead['braking'])}, traction {_g(ahead['traction'])}"
     )
-    numbers = {"traction_share_ahead": {k: _f(v) for k, v in shares["traction"].items()},
-               "braking_share_ahead": {k: _f(v) for k, v in shares["braking"].items()},
-               "traction_mean": _f(mt), "braking_mean": _f(mb),
-               "traction_ahead_max": traction_ahead_max, "braking_ahead_min": braking_ahead_min}
+    numbers = {
+        "traction_mean_dx_mm": {k: _f(d["mean_dx"]) for k, d in dx["traction"].items()},
+        "braking_mean_dx_mm": {k: _f(d["mean_dx"]) for k, d in dx["braking"].items()},
+        "traction_area_mean_dx_mm": {k: _f(d["area_mean_dx"]) for k, d in dx["traction"].items()},
+        "braking_area_mean_dx_mm": {k: _f(d["area_mean_dx"]) for k, d in dx["braking"].items()},
+        "traction_mean": _f(mean["traction"]), "braking_mean": _f(mean["braking"]),
+        "difference_mm": _f(diff), "min_difference_mm": min_difference_mm,
+        "traction_share_ahead": {k: _f(d["fraction_ahead"]) for k, d in dx["traction"].items()},
+        "braking_share_ahead": {k: _f(d["fraction_ahead"]) for k, d in dx["braking"].items()},
+        "traction_share_ahead_mean": _f(ahead["traction"]),
+        "braking_share_ahead_mean": _f(ahead["braking"]),
+        "skipped": skipped,
+    }
     return _result(9, _verdict(ok), ours, numbers)
 
 
@@ -622,7 +819,9 @@ CLAIM_FUNCTIONS = {1: claim_1, 2: claim_2, 3: claim_3, 4: claim_4, 5: claim_5, 6
 
 
 def evaluate_claims(datasets: Mapping[str, xr.Dataset | None],
-                    options: Mapping[int, Mapping] | None = None) -> list[dict]:
+                    options: Mapping[int, Mapping] | None = None,
+                    runs: Mapping[str, RunSource] | Iterable[RunSource] | None = None,
+                    ) -> list[dict]:
     """All nine claims, in order.
 
     Parameters
@@ -631,18 +830,34 @@ def evaluate_claims(datasets: Mapping[str, xr.Dataset | None],
         ``{"size": ds, "shape": ds, "number": ds}``; a study not run may be absent or None.
     options : mapping, optional
         ``{claim id: {keyword: value}}`` threshold overrides passed to the claim function.
+    runs : mapping or list, optional
+        The per-case run files (``{case: path or Dataset}`` or a list of paths); claim 9
+        reads the fragment snapshots from them and is "not evaluated" without them.
     """
     options = options or {}
-    return [fn(datasets, **dict(options.get(cid, {}))) for cid, fn in CLAIM_FUNCTIONS.items()]
+    runs = _run_map(runs)
+    out = []
+    for cid, fn in CLAIM_FUNCTIONS.items():
+        kw = dict(options.get(cid, {}))
+        if cid == 9:
+            kw.setdefault("runs", runs)
+        out.append(fn(datasets, **kw))
+    return out
+
+
+def verdict_counts(claims: Iterable[Mapping]) -> dict[str, int]:
+    """Number of claims per verdict, in the order of :data:`VERDICTS`."""
+    claims = list(claims)
+    return {v: sum(c["verdict"] == v for c in claims) for v in VERDICTS}
 
 
 def thresholds() -> dict[str, float]:
     """The module's threshold constants by name (for the report)."""
     names = [
         "FIRST_CONTACT_MM", "BROKEN_FRACTION", "NEGLIGIBLE_RATIO", "CONVERGE_CV_FACTOR",
-        "RISE_FRACTION", "PLATEAU_FRACTION", "CLAIM4_MIN_RATIO", "SPREAD_TOLERANCE",
-        "ELONGATED_ASPECT", "PEAK_REACH_FRACTION", "END_WINDOW_MM", "CLAIM8_MIN_RATIO",
-        "CLAIM9_TRACTION_AHEAD_MAX", "CLAIM9_BRAKING_AHEAD_MIN", "SNAPSHOT_END_TOLERANCE_MM",
-        "MIN_TREND_CASES", "MIN_COMPARE_CASES",
+        "RISE_FRACTION", "PLATEAU_FRACTION", "CLAIM4_PAPER_RATIO", "CLAIM4_RATIO_FACTOR",
+        "CLAIM4_MIN_RATIO", "SHAPE_MAX_MIN_RATIO", "ELONGATED_ASPECT", "PEAK_REACH_FRACTION",
+        "NUMBER_MAX_MIN_RATIO", "END_WINDOW_MM", "CLAIM8_MIN_RATIO", "CLAIM9_MIN_DIFFERENCE_MM",
+        "SNAPSHOT_END_TOLERANCE_MM", "MIN_TREND_CASES", "MIN_COMPARE_CASES",
     ]
     return {n: globals()[n] for n in names}

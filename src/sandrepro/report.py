@@ -1,10 +1,11 @@
 """The reproduction report: ``report/reproduction.md`` and an HTML version.
 
 The text frame is ``report/template.md`` with ``{{placeholder}}`` fields; every field is filled
-from data: the claims (:mod:`sandrepro.claims`), the study datasets (run diagnostics), the mesh
-summaries (``results/meshes/**/*.json``) and the figure files (embedded by relative path). No
-number of ours is typed anywhere. The HTML uses the ``markdown`` package when it is installed,
-else a small converter here (headings, paragraphs, lists, pipe tables, images).
+from data: the claims (:mod:`sandrepro.claims`), the study datasets (run diagnostics), the run
+files (run times; the sensitivity runs), the mesh summaries (``results/meshes/**/*.json``) and
+the figure files (embedded by relative path). No number of ours is typed anywhere. The HTML
+uses the ``markdown`` package when it is installed, else a small converter here (headings,
+paragraphs, lists, pipe tables, images).
 """
 
 from __future__ import annotations
@@ -41,8 +42,8 @@ FIGURE_CAPTIONS = {
              "behind under traction, pushed ahead under braking.",
 }
 
-VERDICT_MARK = {"reproduced": "**reproduced**", "not reproduced": "**not reproduced**",
-                "not evaluated": "*not evaluated*"}
+VERDICT_MARK = {"reproduced": "**reproduced**", "partly": "**partly**",
+                "not reproduced": "**not reproduced**", "not evaluated": "*not evaluated*"}
 
 
 # --- small formatting helpers --------------------------------------------------------------------
@@ -72,10 +73,16 @@ def md_table(header: list[str], rows: Iterable[Iterable]) -> str:
 
 
 def verdict_summary(claims: list[dict]) -> str:
-    """One line counting the verdicts."""
-    counts = {v: sum(c["verdict"] == v for c in claims) for v in VERDICT_MARK}
-    return (f"**Summary:** of {len(claims)} claims, {counts['reproduced']} reproduced, "
-            f"{counts['not reproduced']} not reproduced, {counts['not evaluated']} not evaluated.")
+    """One line counting the claims per verdict (reproduced, partly, not reproduced, not
+    evaluated); an unknown verdict is counted under its own name."""
+    from .claims import verdict_counts
+
+    counts = verdict_counts(claims)
+    for c in claims:
+        if c["verdict"] not in counts:
+            counts[c["verdict"]] = sum(d["verdict"] == c["verdict"] for d in claims)
+    parts = ", ".join(f"{n} {v}" for v, n in counts.items())
+    return f"**Summary:** of {len(claims)} claims, {parts}."
 
 
 def claims_table(claims: list[dict]) -> str:
@@ -172,6 +179,162 @@ def _fmt_value(v) -> str:
     if isinstance(v, float):
         return _g(v, 4)
     return str(v)
+
+
+# --- run times and sensitivity (from the run files) ---------------------------------------------
+
+#: Run-file attributes of the run-time table (docs/run_output.md): name -> column header.
+RUN_TIME_ATTRIBUTES = {
+    "wall_time_s": "wall time (s)",
+    "steps": "steps",
+    "dt_s": "time step (s)",
+    "n_triangles": "particle triangles",
+    "n_rail_triangles": "rail triangles",
+    "n_cohesive": "cohesive elements",
+}
+
+
+def _attr(attrs: Mapping, name: str) -> float:
+    try:
+        return float(attrs[name])
+    except (KeyError, TypeError, ValueError):
+        return float("nan")
+
+
+def run_attributes(path: str | Path) -> dict:
+    """Case name and the :data:`RUN_TIME_ATTRIBUTES` of one run file (NaN where absent)."""
+    import xarray as xr
+
+    with xr.open_dataset(path) as ds:
+        a = dict(ds.attrs)
+    return {"case": str(a.get("case", Path(path).stem)),
+            **{k: _attr(a, k) for k in RUN_TIME_ATTRIBUTES}}
+
+
+def _duration(seconds: float) -> str:
+    if not np.isfinite(seconds):
+        return "n/a"
+    if seconds < 120:
+        return f"{seconds:.3g} s"
+    if seconds < 7200:
+        return f"{seconds:.0f} s ({seconds / 60:.1f} min)"
+    return f"{seconds:.0f} s ({seconds / 3600:.2f} h)"
+
+
+def build_elapsed_s(stamp: str | Path | None, now: float | None = None) -> float:
+    """Seconds from the build stamp (JSON ``{"started": epoch s}``) to ``now``; NaN without."""
+    import time
+
+    if stamp is None or not Path(stamp).is_file():
+        return float("nan")
+    try:
+        started = float(json.loads(Path(stamp).read_text())["started"])
+    except (ValueError, KeyError, TypeError):
+        return float("nan")
+    return (time.time() if now is None else now) - started
+
+
+def run_times_section(
+    runs: Iterable[str | Path],
+    extra_runs: Mapping[str, str | Path] | None = None,
+    build_elapsed: float = float("nan"),
+) -> str:
+    """Wall time, steps, time step and element counts of every run, the totals, the build.
+
+    ``runs`` are the case run files; ``extra_runs`` ``{label: path}`` further runs of the
+    build (the sensitivity variants), listed after them; ``build_elapsed`` the elapsed time
+    of the whole build in s (:func:`build_elapsed_s`).
+    """
+    rows, total = [], {"cases": 0.0, "extra": 0.0}
+    items = [(None, p, "cases") for p in runs]
+    items += [(label, p, "extra") for label, p in (extra_runs or {}).items()]
+    for label, path, group in items:
+        a = run_attributes(path)
+        wall = a["wall_time_s"]
+        if np.isfinite(wall):
+            total[group] += wall
+        rate = a["steps"] / wall if wall > 0 else float("nan")
+        rows.append((label or a["case"], _g(wall, 4), _g(a["steps"], 6), _g(a["dt_s"]),
+                     _g(a["n_triangles"], 6), _g(a["n_rail_triangles"], 6),
+                     _g(a["n_cohesive"], 6), _g(rate)))
+    if not rows:
+        return "No run files."
+    table = md_table(["run"] + list(RUN_TIME_ATTRIBUTES.values()) + ["steps per s"], rows)
+    n_cases = sum(1 for _, _, g in items if g == "cases")
+    n_extra = len(items) - n_cases
+    lines = [f"- {n_cases} case runs: {_duration(total['cases'])} in all."]
+    if n_extra:
+        lines.append(f"- {n_extra} sensitivity runs: {_duration(total['extra'])}.")
+    lines.append(f"- Sum of every run: {_duration(total['cases'] + total['extra'])} "
+                 "(one after the other; the workflow runs them in parallel on its cores).")
+    lines.append(f"- Whole build, from its start stamp to this report: {_duration(build_elapsed)}.")
+    return table + "\n\n" + "\n".join(lines)
+
+
+def run_summary(path: str | Path) -> dict:
+    """Peak mu, the wheel displacement of the peak, final fragment count, travel reached and
+    wall time of one run file (the raw history, not the study grid)."""
+    import xarray as xr
+
+    with xr.open_dataset(path) as ds:
+        x = np.asarray(ds["wheel_displacement"].values, dtype=float)
+        mu = np.asarray(ds["mu"].values, dtype=float)
+        nf = np.asarray(ds["n_fragments"].values, dtype=float) if "n_fragments" in ds else None
+        attrs = dict(ds.attrs)
+    ok = np.isfinite(mu) & np.isfinite(x)
+    i = int(np.argmax(np.where(ok, mu, -np.inf))) if ok.any() else None
+    frags = float(nf[np.isfinite(nf)][-1]) if nf is not None and np.isfinite(nf).any() else (
+        _attr(attrs, "final_fragments"))
+    return {
+        "case": str(attrs.get("case", Path(path).stem)),
+        "peak_mu": float(mu[i]) if i is not None else float("nan"),
+        "x_at_peak_mm": float(x[i]) if i is not None else float("nan"),
+        "final_fragments": frags,
+        "reached_mm": float(np.nanmax(x)) if np.isfinite(x).any() else float("nan"),
+        "wall_time_s": _attr(attrs, "wall_time_s"),
+    }
+
+
+def _settings(overrides: Mapping | None) -> str:
+    if not overrides:
+        return "as configured"
+    return ", ".join(f"`{k}` = {v}" for k, v in overrides.items())
+
+
+def sensitivity_section(sensitivity: Mapping | None) -> str:
+    """The base run of the sensitivity case against each variant.
+
+    ``sensitivity`` is ``{"case": name, "base": run file, "variants": {name: {"path": run
+    file, "set": {dotted key: value}}}}``; the relative change of the peak is
+    variant / base - 1.
+    """
+    if not sensitivity or not sensitivity.get("variants"):
+        return ("No sensitivity runs in this build (config `sensitivity`: a case and at least "
+                "one variant).")
+    base = run_summary(sensitivity["base"])
+    rows = [("base", _settings(None), _g(base["peak_mu"]), _g(base["x_at_peak_mm"], 4),
+             _g(base["final_fragments"], 4), "", "", _g(base["reached_mm"], 4),
+             _g(base["wall_time_s"], 4))]
+    changes = {}
+    for name, v in sensitivity["variants"].items():
+        r = run_summary(v["path"])
+        rel = (r["peak_mu"] / base["peak_mu"] - 1) if base["peak_mu"] > 0 else float("nan")
+        changes[name] = rel
+        rows.append((name, _settings(v.get("set")), _g(r["peak_mu"]), _g(r["x_at_peak_mm"], 4),
+                     _g(r["final_fragments"], 4),
+                     f"{100 * rel:+.1f} %" if np.isfinite(rel) else "n/a",
+                     _g(r["x_at_peak_mm"] - base["x_at_peak_mm"], 3), _g(r["reached_mm"], 4),
+                     _g(r["wall_time_s"], 4)))
+    table = md_table(["run", "settings", "peak mu (-)", "x at peak (mm)", "fragments (end)",
+                      "change of peak", "shift of peak (mm)", "travel reached (mm)",
+                      "wall time (s)"], rows)
+    finite = {k: v for k, v in changes.items() if np.isfinite(v)}
+    head = f"Case `{sensitivity.get('case', base['case'])}`."
+    if finite:
+        worst = max(finite, key=lambda k: abs(finite[k]))
+        head += (f" The peak mu moves by at most {100 * abs(finite[worst]):.1f} % "
+                 f"(`{worst}`).")
+    return head + "\n\n" + table
 
 
 def figures_section(figures: Mapping[str, str | Path], report_dir: str | Path) -> str:
@@ -321,6 +484,9 @@ def build_report(
     template: str | Path | None = None,
     thresholds: Mapping[str, float] | None = None,
     config_hash: str = "unknown",
+    runs: Iterable[str | Path] = (),
+    sensitivity: Mapping | None = None,
+    build_stamp: str | Path | None = None,
 ) -> str:
     """Write the markdown report (and its HTML) and return the markdown text.
 
@@ -342,6 +508,14 @@ def build_report(
         Claim thresholds in force (default :func:`sandrepro.claims.thresholds`).
     config_hash : str
         Hash of the config the report was built under.
+    runs : list of path
+        The case run files (run-time table: attributes ``wall_time_s``, ``steps``, ``dt_s``,
+        element counts).
+    sensitivity : mapping, optional
+        ``{"case": name, "base": run file, "variants": {name: {"path": run file,
+        "set": {key: value}}}}`` (:func:`sensitivity_section`).
+    build_stamp : path, optional
+        JSON ``{"started": epoch s}`` written when the build began (elapsed build time).
     """
     from .claims import thresholds as default_thresholds
 
@@ -355,6 +529,12 @@ def build_report(
         "diagnostics_table": diagnostics_table(datasets),
         "mesh_tables": mesh_tables(mesh_summaries),
         "provenance": provenance_section(datasets, {"config_hash": config_hash}),
+        "sensitivity": sensitivity_section(sensitivity),
+        "run_times": run_times_section(
+            runs,
+            {f"sensitivity: {k}": v["path"] for k, v in (sensitivity or {}).get(
+                "variants", {}).items()},
+            build_elapsed_s(build_stamp)),
     }
     md = render(text, values)
     _write_text(md, out_md)
