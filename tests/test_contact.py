@@ -75,6 +75,8 @@ class Scene:
         self.work = C.allocate_pair_work(n, seg.n)
         self.slip = np.zeros((n, 2))
         self.pen_off = np.full((n, 2), -2.0)
+        self.k_class = np.ones((2, 2))
+        self.kt_used = np.zeros(n)
 
     @property
     def radius(self):
@@ -106,6 +108,7 @@ class Scene:
             self.seg.cls,
             self.node_class,
             self.mu_matrix,
+            self.k_class,
             self.k,
             self.kt,
             self.k_scale,
@@ -119,9 +122,11 @@ class Scene:
             w.pair_ptr,
             w.pair_seg,
             w.meta,
+            w.fmeta,
             self.slip,
             force,
             self.pen_off,
+            self.kt_used,
         )
         return force, pen, n_act
 
@@ -396,13 +401,21 @@ def test_node_past_the_segment_extent_or_too_deep_is_ignored():
 
 
 def test_surfaces_that_do_not_face_each_other_do_not_contact():
-    """A block face turned upwards (same side as the rail's normal) is not a contact."""
+    """A block face turned upwards (same side as its master's normal) is no contact with a
+    particle face; the rail (a half-space) pushes out any node below its top, whatever way
+    the node's own faces turn."""
     x, seg, cls = block_on_rail(-0.001)
     x[[2, 3]] = x[[3, 2]]  # reverse the block face: its solid is now below it
-    s = Scene(x, seg, cls, capture=0.02)
+    particle_master = C.Segments(seg.nodes, seg.excl, np.ones(seg.n, np.int64), seg.cohesive)
+    s = Scene(x, particle_master, np.array([1, 1, 1, 1]), capture=0.02)
     s.build()
     f, pen, n_act = s.forces()
     assert n_act == 0 and np.all(f == 0)
+    s = Scene(x, seg, cls, capture=0.02)
+    s.build()
+    f, pen, n_act = s.forces()
+    assert n_act == 2 and pen == pytest.approx(0.001)
+    assert np.all(f[2:, 1] > 0)  # pushed up, out of the rail
 
 
 def test_nearest_segment_is_chosen_at_a_corner():
@@ -826,6 +839,7 @@ def test_segment_contact_step_rebuilds_only_when_needed():
         s.node_class,
         ON,
         MU,
+        s.k_class,
         s.group,
         s.k,
         s.kt,
@@ -851,6 +865,7 @@ def test_segment_contact_step_rebuilds_only_when_needed():
         s.slip,
         force,
         s.pen_off,
+        s.kt_used,
     )
     pen, n, rebuilt, *_ = C.segment_contact_step(*args(False))
     assert rebuilt and n == 2 and pen == pytest.approx(0.001)
@@ -859,3 +874,29 @@ def test_segment_contact_step_rebuilds_only_when_needed():
     assert C.segment_contact_step(*args(False))[2]
     assert C.segment_contact_step(*args(True))[2]
     assert w.meta[C.META_N_BUILDS] == 3
+
+
+def test_class_pair_factor_stiffens_the_rail_and_reports_penetration_per_kind():
+    """k_class[particle, rail] multiplies the penalty of a particle node on the rail (the
+    hand-over softening k_scale does not apply across classes); fmeta keeps the deepest
+    penetration of the rail pairs and of the fragment pairs apart."""
+    delta, k = 0.001, 1.0e5
+    x, seg, cls = block_on_rail(-delta)
+    s = Scene(x, seg, cls, k=k, capture=0.02)
+    s.k_class = np.array([[1.0, 1.0], [20.0, 1.0]])
+    s.k_scale[:] = 0.25  # would soften a particle-particle pair only
+    s.build()
+    f, pen, n_act = s.forces()
+    assert n_act == 2
+    np.testing.assert_allclose(f[2:, 1], 20.0 * k * delta, rtol=1e-12)
+    assert s.work.fmeta[C.FMETA_PEN_RAIL] == pytest.approx(delta)
+    assert s.work.fmeta[C.FMETA_PEN_PARTICLE] == 0.0
+    # the same block on a particle face: k_scale applies, no class factor
+    particle_master = C.Segments(seg.nodes, seg.excl, np.ones(seg.n, np.int64), seg.cohesive)
+    s = Scene(x, particle_master, np.array([1, 1, 1, 1]), k=k, capture=0.02)
+    s.k_class = np.array([[1.0, 1.0], [20.0, 1.0]])
+    s.k_scale[:] = 0.25
+    s.build()
+    f, pen, n_act = s.forces()
+    np.testing.assert_allclose(f[2:, 1], 0.25 * k * delta, rtol=1e-12)
+    assert s.work.fmeta[C.FMETA_PEN_PARTICLE] == pytest.approx(delta)

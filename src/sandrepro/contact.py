@@ -83,6 +83,8 @@ META_SIZE = 8
 # Layout of the float64 ``fmeta`` array.
 FMETA_CELL = 0  # cell size of the last build, mm
 FMETA_RADIUS = 1  # search radius of the last build, mm
+FMETA_PEN_RAIL = 2  # deepest penetration of the last force call, pairs with the rail, mm
+FMETA_PEN_PARTICLE = 3  # the same for particle-particle (fragment) pairs, mm
 FMETA_SIZE = 4
 
 #: Depth, as a share of the capture depth, up to which a node-to-segment contact picked
@@ -834,6 +836,7 @@ def segment_contact_forces(
     seg_class,
     node_class,
     mu_matrix,
+    k_class,
     k_node,
     kt_node,
     k_scale,
@@ -847,9 +850,11 @@ def segment_contact_forces(
     pair_ptr,
     pair_seg,
     meta,
+    fmeta,
     slip,
     force,
     pen_off,
+    kt_used,
 ):
     """Node-to-segment penalty forces with Coulomb friction over the stored pairs.
 
@@ -861,6 +866,13 @@ def segment_contact_forces(
         As in :func:`build_pairs`.
     mu_matrix : (n_class, n_class) float64
         Friction coefficient ``mu_matrix[node_class, seg_class]``.
+    k_class : (n_class, n_class) float64
+        Factor on ``k_node`` and ``kt_node`` for each ``[node_class, seg_class]``
+        (a stiffer penalty against the rail than between fragments). ``k_scale``
+        (the hand-over softening of freshly deleted faces) applies only to pairs of
+        one class. It also ranks the candidates: a slave takes the nearest one of
+        the highest factor (a fragment node wedged between another fragment and the
+        rail holds on to the rail, the contact whose loss lets it sink through).
     k_node, kt_node : (n_nodes,) float64
         Normal penalty and tangential stick stiffness of each slave node, N/mm.
     capture : float
@@ -878,6 +890,10 @@ def segment_contact_forces(
         As in :func:`build_pairs` (column 2: the opposite vertex).
     seg_list, seg_geom, slave_nodes, pair_ptr, pair_seg, meta
         From :func:`build_pairs`; ``seg_geom`` is refreshed here for the current ``x``.
+    fmeta : (FMETA_SIZE,) float64
+        ``FMETA_PEN_RAIL`` and ``FMETA_PEN_PARTICLE`` are set to the deepest
+        penetration of this call between classes (particle on rail, rail on
+        particle) and within one class (fragment on fragment), mm.
     node_normal : (n_nodes, 2) float64
         Work array: slave normals (:func:`slave_normals`), refreshed here.
     slip : (n_nodes, 2) float64
@@ -897,6 +913,10 @@ def segment_contact_forces(
         stay continuous and no energy is created; the offset never exceeds the
         penetration (``min(offset, pen)``, applied where the force is zero, does no
         work), so it goes away as the node moves out.
+    kt_used : (n_nodes,) float64
+        Stick stiffness each slave node had at its last contact, N/mm (read and
+        updated): the stick energy released when the node leaves is
+        ``|f_t|^2 / (2 kt_used)``.
 
     Returns
     -------
@@ -915,7 +935,9 @@ def segment_contact_forces(
     (``m_i . n_s <= 0`` with ``m_i`` the slave normal, :func:`slave_normals`) and
     the node is farther from the owner triangle's opposite vertex ``c`` than its
     depth ``|g|``; each slave takes the nearest one (smallest point-to-segment
-    distance). The facing test rejects a node that lies behind the line of a
+    distance). Rail segments skip the facing test: the rail is a half-space, and a
+    fragment corner standing on it (its node normal pointing sideways) must not sink in
+    unresisted. The facing test rejects a node that lies behind the line of a
     face turned away from it (a rail node under the corner of a fragment, behind
     the fragment's steep side face but really under its bottom face). The
     opposite-vertex test rejects the copy of a vertex left by a separated
@@ -939,6 +961,8 @@ def segment_contact_forces(
     e_pen = 0.0
     e_stick = 0.0
     d_fric = 0.0
+    pen_same = 0.0
+    pen_cross = 0.0
     for k in range(n_slaves):
         i = slave_nodes[k]
         px = x[i, 0]
@@ -958,8 +982,11 @@ def segment_contact_forces(
         best = -1
         best_num = 1.0
         best_l2 = 0.0
+        best_rank = -1.0
+        nci = node_class[i]
         for q in range(pair_ptr[k], pair_ptr[k + 1]):
             s = pair_seg[q]
+            rank = k_class[nci, seg_class[s]]
             dx = px - seg_geom[s, 0]
             dy = py - seg_geom[s, 1]
             tx = seg_geom[s, 2]
@@ -976,15 +1003,17 @@ def segment_contact_forces(
                 & (cross * cross <= capi2 * l2)
                 & (over * over <= tol2 * l2)
                 & ((vx * vx + vy * vy) * l2 > cross * cross)
-                & (mx * ty - my * tx <= 0.0)
-                & (num * best_l2 < best_num * l2)
+                & ((mx * ty - my * tx <= 0.0) | (seg_class[s] == CLASS_RAIL))
+                & ((rank > best_rank) | ((rank == best_rank) & (num * best_l2 < best_num * l2)))
             )
             best = s if ok else best
             best_num = num if ok else best_num
             best_l2 = l2 if ok else best_l2
+            best_rank = rank if ok else best_rank
         if best < 0:
             if slip[i, 0] != 0.0 or slip[i, 1] != 0.0:
-                d_fric += _release(slip, i, kt_node[i] * k_scale[i])
+                d_fric += _release(slip, i, kt_used[i])
+            kt_used[i] = 0.0
             k_scale[i] = 1.0
             pen_off[i, 0] = 0.0
             pen_off[i, 1] = -1.0
@@ -1023,7 +1052,11 @@ def segment_contact_forces(
         pen_off[i, 0] = off
         pen_off[i, 1] = pen
         pen_e = pen - off
-        kn_i = k_node[i] * k_scale[i]
+        # class-pair factor; the hand-over softening concerns faces of one body class
+        scale = k_class[node_class[i], seg_class[s]]
+        if node_class[i] == seg_class[s]:
+            scale *= k_scale[i]
+        kn_i = k_node[i] * scale
         fn = kn_i * pen_e
         wx = v[i, 0] - na * v[a, 0] - nb * v[b, 0]
         wy = v[i, 1] - na * v[a, 1] - nb * v[b, 1]
@@ -1034,9 +1067,10 @@ def segment_contact_forces(
             ex,
             ey,
             wt * dt,
-            kt_node[i] * k_scale[i],
+            kt_node[i] * scale,
             mu_matrix[node_class[i], seg_class[s]] * fn,
         )
+        kt_used[i] = kt_node[i] * scale
         e_pen += 0.5 * fn * pen_e
         e_stick += es
         d_fric += df
@@ -1057,6 +1091,12 @@ def segment_contact_forces(
         n_active += 1
         if pen > max_pen:
             max_pen = pen
+        if nci == seg_class[s]:
+            pen_same = max(pen_same, pen)
+        else:
+            pen_cross = max(pen_cross, pen)
+    fmeta[FMETA_PEN_RAIL] = pen_cross
+    fmeta[FMETA_PEN_PARTICLE] = pen_same
     return max_pen, n_active, e_pen, e_stick, d_fric
 
 
@@ -1072,6 +1112,7 @@ def segment_contact_step(
     node_class,
     contact_on,
     mu_matrix,
+    k_class,
     glue,
     k_node,
     kt_node,
@@ -1097,6 +1138,7 @@ def segment_contact_step(
     slip,
     force,
     pen_off,
+    kt_used,
 ):
     """One step of node-to-segment contact: rebuild the pairs if needed, add the forces.
 
@@ -1155,6 +1197,7 @@ def segment_contact_step(
         seg_class,
         node_class,
         mu_matrix,
+        k_class,
         k_node,
         kt_node,
         k_scale,
@@ -1168,9 +1211,11 @@ def segment_contact_step(
         pair_ptr,
         pair_seg,
         meta,
+        fmeta,
         slip,
         force,
         pen_off,
+        kt_used,
     )
     return max_pen, n_active, rebuilt, e_pen, e_stick, d_fric
 

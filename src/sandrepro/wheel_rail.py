@@ -67,7 +67,8 @@ from .config import Case, get_case
 W_X, W_Y, W_VY, W_THETA, W_FX, W_FY, W_MZ, W_S, W_OMEGA, W_VX = range(10)
 W_WORK, W_DAMP, W_FRICTION, W_MAXPEN, W_NCONTACT, W_REBUILDS, W_E_PEN, W_E_STICK = range(10, 18)
 W_P_DX, W_P_DTH, W_P_DY, W_P_FX0, W_P_MZ0, W_P_L0, W_P_L1, W_P_REBUILD = range(18, 26)
-W_PENDING, W_SIZE = 26, 27
+W_PENDING = 26
+W_PEN_WHEEL, W_PEN_RAIL, W_PEN_FRAGMENT, W_SIZE = 27, 28, 29, 30
 
 #: Cohesive-law keys of the config, in the kernel's order.
 COHESIVE_KEYS = ("k_n", "k_s", "N_max", "S_max", "G_n", "G_s", "eta")
@@ -81,6 +82,9 @@ MAX_PRELOAD_EXTENSIONS = 5
 #: Contacts a node may carry at once (wheel and two segments) in the stable-increment
 #: estimate of the contact springs.
 CONTACT_MULTIPLICITY = 3.0
+#: The same for rail top nodes, masters of the fragment node copies on them (up to six
+#: triangles meet at a mesh vertex; a braking run with 3 blew up at a rail node, 8e5 mm/s).
+RAIL_CONTACT_MULTIPLICITY = 8.0
 
 WheelParams = namedtuple(
     "WheelParams",
@@ -93,7 +97,7 @@ ContactData = namedtuple(
     "seg_nodes seg_active seg_excl seg_class seg_cohesive node_class contact_on mu_matrix "
     "node_group glue coh_alive capture ext_tol skin cell_size "
     "node_mark cell_start cell_fill cell_items seg_list seg_geom node_normal slave_nodes "
-    "pair_ptr pair_seg x_ref meta fmeta pen_off",
+    "pair_ptr pair_seg x_ref meta fmeta pen_off k_class kt_used",
 )
 
 
@@ -212,11 +216,12 @@ def finish_step(dt, st, acc, ws, wp, cd, mass):
     # node-to-segment first: on overflow nothing has been added yet
     pen_s, n_s, rebuilt, e_ps, e_ss, d_s = ct.segment_contact_step(
         st.x, st.v, dt, cd.seg_nodes, cd.seg_active, cd.seg_excl, cd.seg_class,
-        cd.node_class, cd.contact_on, cd.mu_matrix, cd.glue, cd.k_seg, cd.kt_seg, cd.k_scale,
+        cd.node_class, cd.contact_on, cd.mu_matrix, cd.k_class, cd.glue, cd.k_seg, cd.kt_seg,
+        cd.k_scale,
         cd.capture, cd.ext_tol, cd.skin, cd.cell_size, rebuild, cd.node_mark,
         cd.cell_start, cd.cell_fill, cd.cell_items, cd.seg_list, cd.seg_geom,
         cd.node_normal, cd.slave_nodes, cd.pair_ptr, cd.pair_seg, cd.x_ref, cd.meta,
-        cd.fmeta, cd.slip_seg, st.f, cd.pen_off)
+        cd.fmeta, cd.slip_seg, st.f, cd.pen_off, cd.kt_used)
     if n_s < 0:
         return n_s
     pen_w, n_w, e_pw, e_sw, d_w = ct.wheel_contact_forces(
@@ -240,6 +245,9 @@ def finish_step(dt, st, acc, ws, wp, cd, mass):
     ws[W_FY] = wf[1]
     ws[W_MZ] = wf[2]
     ws[W_MAXPEN] = max(ws[W_MAXPEN], pen_w, pen_s)
+    ws[W_PEN_WHEEL] = max(ws[W_PEN_WHEEL], pen_w)
+    ws[W_PEN_RAIL] = max(ws[W_PEN_RAIL], cd.fmeta[ct.FMETA_PEN_RAIL])
+    ws[W_PEN_FRAGMENT] = max(ws[W_PEN_FRAGMENT], cd.fmeta[ct.FMETA_PEN_PARTICLE])
     ws[W_NCONTACT] = n_w + n_s
     ws[W_E_PEN] = e_pw + e_ps
     ws[W_E_STICK] = e_sw + e_ss
@@ -429,6 +437,9 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
         l_max[nr:] = _max_tributary(nodes[nr:], pm.triangles)
     # a node can press the wheel and two segments at once: size for that many springs
     k_max = CONTACT_MULTIPLICITY * coef * l_max
+    # a rail top node is the master of every fragment node copy piled on it, each with
+    # the particle-on-rail penalty (the wheel's): size it for RAIL_CONTACT_MULTIPLICITY
+    k_max[rail.top_nodes] *= RAIL_CONTACT_MULTIPLICITY / CONTACT_MULTIPLICITY
     material_rows, mat_id = _contact_mass_scaling(
         np.array([[mat_r["E"], mat_r["nu"], rho[0]], [mat_p["E"], mat_p["nu"], rho[1]]]),
         mat_id, tri, base_mass, k_max, target, safety)
@@ -474,6 +485,11 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     # node-to-segment penalty: the cohesive normal stiffness (N/mm^3), so a face's
     # normal compression carries on unchanged when its cohesive element is deleted
     coef_seg = np.full(n, float(config["cohesive"]["k_n"]) * float(sim["segment_penalty_factor"]))
+    # a particle node on the rail gets the wheel's pressure penalty (and the rail
+    # ranks first among its candidates): the fragments there carry the Hertz pressure (~3 GPa), which
+    # the fragment penalty k_n would let sink half an element deep
+    k_class = np.ones((2, 2))
+    k_class[ct.CLASS_PARTICLE, ct.CLASS_RAIL] = float(coef[-1]) / float(coef_seg[-1])
     cd = ContactData(
         wheel_nodes, coef * l_max, np.zeros(n), np.zeros(n), coef_seg, np.zeros(n), np.zeros(n),
         np.ones(n), mu_node, np.zeros(n), np.zeros((n, 2)),
@@ -482,7 +498,7 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
         np.full((n, 2), -1, np.int64), np.ones(coh.shape[0], np.bool_), capture, ext_tol, skin, 0.0,
         work.node_mark, work.cell_start, work.cell_fill, work.cell_items, work.seg_list,
         work.seg_geom, work.node_normal, work.slave_nodes, work.pair_ptr, work.pair_seg,
-        work.x_ref, work.meta, work.fmeta, np.full((n, 2), -2.0),
+        work.x_ref, work.meta, work.fmeta, np.full((n, 2), -2.0), k_class, np.zeros(n),
     )
     refresh_surfaces(nodes, coh_conn, np.zeros(coh.shape[0], np.bool_), cd)
     w = config["wheel"]
@@ -699,6 +715,9 @@ HISTORY_UNITS = {
     "energy_balance_error": ("1", "relative energy balance error"),
     "kinetic_to_internal": ("1", "kinetic over internal energy of particle and rail"),
     "max_penetration": ("mm", "largest contact penetration so far"),
+    "max_penetration_wheel": ("mm", "largest penetration of a node into the wheel so far"),
+    "max_penetration_rail": ("mm", "largest particle-rail penetration so far"),
+    "max_penetration_fragment": ("mm", "largest fragment-fragment penetration so far"),
     "n_contacts": ("1", "active contacts"),
 }
 
@@ -724,6 +743,9 @@ def record(setup: WheelRailSetup, st: ex.State, ws: np.ndarray, rows: list) -> d
         "mu_per_fragment": float(mu / n_frag) if n_frag else float("nan"),
         "fraction_deleted": float(st.deleted.mean()) if st.deleted.size else 0.0,
         "max_penetration": float(ws[W_MAXPEN]),
+        "max_penetration_wheel": float(ws[W_PEN_WHEEL]),
+        "max_penetration_rail": float(ws[W_PEN_RAIL]),
+        "max_penetration_fragment": float(ws[W_PEN_FRAGMENT]),
         "n_contacts": float(ws[W_NCONTACT]),
     }
     row.update(energies(setup, st, ws))

@@ -111,7 +111,7 @@ properties:
         default: [0.06, 1.2]
       penalty_factor: {type: number, exclusiveMinimum: 0, default: 2.0, description: "wheel contact: factor * E / element size"}
       segment_penalty_factor: {type: number, exclusiveMinimum: 0, default: 1.0, description: "node-to-segment contact: factor * cohesive k_n"}
-      contact_capture: {type: number, exclusiveMinimum: 0, default: 0.03, description: "mm"}
+      contact_capture: {type: number, exclusiveMinimum: 0, default: 0.05, description: "mm"}
       contact_skin: {type: number, exclusiveMinimum: 0, default: 0.02, description: "mm"}
       output_interval: {type: number, exclusiveMinimum: 0, default: 0.25, description: "mm of travel"}
       snapshot_interval: {type: number, exclusiveMinimum: 0, default: 5.0, description: "mm of travel"}
