@@ -60,6 +60,17 @@ simulation:                   # open choices of the explicit run (docs/wheel_rai
   output_interval: 0.25       # mm of travel between history rows
   snapshot_interval: 5.0      # mm of travel between snapshots
 
+robustness:                   # checkpoints, failure checks, resource guard (docs/robustness.md)
+  checkpoint: true            # write <output>.ckpt.npz and resume from it
+  checkpoint_interval_steps: null   # time steps between checkpoints (null: by minutes only)
+  checkpoint_interval_minutes: 2.0  # wall-clock minutes between checkpoints
+  checkpoint_dir: null        # null: beside the output
+  energy_error_limit: 0.05    # stop past this relative energy balance error
+  penetration_limit: 0.1      # mm, stop past this contact penetration (one particle element)
+  wall_time_limit_minutes: 240.0  # warn before a longer run (the SLURM runtime of rule simulate)
+  memory_limit_mb: null       # warn before a run needing more (null: 80 % of the machine's)
+  throughput: 2.0e+7          # element updates/s for the estimate (paper case 11,563 x 1,880)
+
 friction:
   particle: 0.5               # wheel-fragment, fragment-rail, fragment-fragment
   wheel_rail: 0.0             # frictionless

@@ -1,14 +1,18 @@
 """Command line: ``sandrepro cases | mesh | verify | bench``.
 
 Errors the user can fix (bad config, unknown case, unwritable path, bad mesh
-file) print one line to stderr and exit with status 2; ``--debug`` shows the
-traceback instead.
+file, a checkpoint of another run) print one line to stderr and exit with status 2;
+a run stopped by a failure check (NaN, energy balance, inverted triangle,
+penetration: docs/robustness.md) prints one line and exits with status 3; a run
+stopped by SIGTERM or Ctrl-C writes a checkpoint and exits with 128 + the signal.
+``--debug`` shows the traceback instead.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from pathlib import Path
 
@@ -174,7 +178,71 @@ def apply_overrides(config: dict, items: list[str]) -> dict:
     return cfg.validate(out)
 
 
+def _make_parent(path: Path) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(
+            f"cannot write {path}: cannot create directory {path.parent} ({exc.strerror})"
+        ) from None
+
+
+def _read_case_mesh(path: str):
+    import contextlib
+    import io
+
+    from .mesh_io import read_particle_mesh
+
+    if not Path(path).is_file():
+        raise UserError(f"mesh file {path} not found")
+    said = io.StringIO()  # meshio prints its own complaint before it gives up
+    try:
+        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
+            return read_particle_mesh(path)
+    except ValueError as exc:
+        text = str(exc)
+        detail = " ".join(said.getvalue().split())
+        if detail and "(SystemExit" in text:
+            text = text.split(" (SystemExit")[0] + f" (meshio: {detail})"
+        raise UserError(text) from None
+
+
+def _check_case_mesh(setup, mesh, path: str) -> None:
+    """The run's particle mesh must be the one in ``path`` (same triangles, same nodes)."""
+    import numpy as np
+
+    nr = setup.n_rail_nodes
+    tri = setup.particle_triangles - nr
+    nodes = setup.solver.model.nodes[nr:]
+    if tri.shape != mesh.triangles.shape or nodes.shape != mesh.nodes.shape:
+        raise UserError(
+            f"mesh file {path} has {mesh.n_triangles} triangles, the case meshed under this "
+            f"config {tri.shape[0]}: remesh it (snakemake) or drop --mesh"
+        )
+    if not (np.array_equal(tri, mesh.triangles) and np.allclose(nodes, mesh.nodes, atol=1e-9)):
+        raise UserError(
+            f"mesh file {path} differs from the case meshed under this config: "
+            "remesh it (snakemake) or drop --mesh"
+        )
+
+
+class _StopFlag:
+    """SIGTERM or a first Ctrl-C ask the run to checkpoint and stop at the next row."""
+
+    def __init__(self):
+        self.signal = None
+
+    def __call__(self, signum, frame):
+        if self.signal is not None and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.signal = signum
+
+    def requested(self) -> bool:
+        return self.signal is not None
+
+
 def cmd_run(args) -> int:
+    from . import checkpoint as ckpt
     from . import wheel_rail
     from .config import get_case
     from .outputs import write_netcdf
@@ -182,23 +250,63 @@ def cmd_run(args) -> int:
     config = apply_overrides(_load_config(args.config), args.set or [])
     case = get_case(config, args.case)
     out = Path(args.output or f"results/runs/{case.name}.nc")
-    out.parent.mkdir(parents=True, exist_ok=True)
+    _make_parent(out)
     _check_writable(out)
+    ckpt.remove_stale(out)  # what a run killed while writing its output left
+    rb = wheel_rail.robustness_options(config)
+    ck = None
+    if rb["checkpoint"]:
+        ck = ckpt.default_path(out, rb["checkpoint_dir"])
+        _make_parent(ck)
+        _check_writable(ck)
+        if args.fresh:
+            ck.unlink(missing_ok=True)
+    mesh = _read_case_mesh(args.mesh) if args.mesh else None
     setup = wheel_rail.build(config, case)
+    if mesh is not None:
+        _check_case_mesh(setup, mesh, args.mesh)
     print(
         f"{case.name}: {setup.solver.model.n_triangles} triangles "
         f"({setup.particle_triangles.shape[0]} particle), {setup.particle_cohesive} cohesive, "
         f"dt {setup.solver.dt:.3g} s, added mass {setup.added_mass_percent:.2f} %",
         file=sys.stderr,
     )
-    result = wheel_rail.run(setup, progress=not args.no_progress)
+    est = wheel_rail.estimate_resources(setup)
+    print(
+        f"estimate: {est['steps']:,} steps, about {est['wall_s'] / 60:.1f} min, "
+        f"{est['memory_mb']:.0f} MB",
+        file=sys.stderr,
+    )
+    for line in est["warnings"]:
+        print(line, file=sys.stderr)
+    flag = _StopFlag()
+    old = {s: signal.signal(s, flag) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        result = wheel_rail.run(
+            setup, progress=not args.no_progress, checkpoint=ck,
+            failure_stem=out.with_suffix(""), stop_requested=flag.requested,
+            log=lambda text: print(text, file=sys.stderr),
+        )
+    except wheel_rail.RunInterrupted as exc:
+        print(f"sandrepro: {exc}", file=sys.stderr)
+        return 128 + int(flag.signal or signal.SIGINT)
+    except wheel_rail.RunFailure as exc:
+        if args.debug:
+            raise
+        print(f"sandrepro: {exc}", file=sys.stderr)
+        return 3
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
     write_netcdf(result.dataset, out)
+    wheel_rail.finish_checkpoint(result)
     ds = result.dataset
     summary = {
         "case": case.name,
         "output": str(out),
         "wall_time_s": round(result.wall_time_s, 2),
         "steps": result.steps,
+        "resumed_from_step": result.resumed_from_step,
         "peak_mu": float(ds["mu"].max()),
         "final_fragments": int(ds.attrs["final_fragments"]),
         "max_penetration_mm": float(ds["max_penetration"].max()),
@@ -262,6 +370,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a config value, e.g. travel=5 or simulation.wheel_speed=1e4")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.add_argument("--json", action="store_true", help="one-line JSON summary")
+    s.add_argument("--mesh", help="check the run's particle mesh against this file (.vtu/.inp)")
+    s.add_argument("--fresh", action="store_true",
+                   help="delete an existing checkpoint and start over (default: resume)")
     s.set_defaults(func=cmd_run)
 
     s = sub.add_parser("verify", help="run verification cases")

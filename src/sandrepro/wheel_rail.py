@@ -50,9 +50,11 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import time as _time
 from collections import namedtuple
 from dataclasses import dataclass
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -770,12 +772,20 @@ def snapshot(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
 
 @dataclass
 class RunResult:
-    """What :func:`run` returns: the dataset, the preload summary and timings."""
+    """What :func:`run` returns: the dataset, the preload summary and timings.
+
+    ``resumed_from_step``: the checkpoint's step when the run resumed (else None);
+    ``checkpoint``: its checkpoint file, to delete with :func:`finish_checkpoint` once
+    the output is written.
+    """
 
     dataset: object
     preload: dict
     wall_time_s: float
     steps: int
+    resumed_from_step: int | None = None
+    checkpoints_written: int = 0
+    checkpoint: str | None = None
 
 
 def settle_preload(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
@@ -814,58 +824,410 @@ def settle_preload(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
     }
 
 
-def run(setup: WheelRailSetup, travel: float | None = None, progress: bool = True,
-        output_interval: float | None = None, snapshot_interval: float | None = None,
-        attrs: dict | None = None) -> RunResult:
-    """Preload, then roll or slide the wheel over ``travel`` mm; record everything.
+# ----------------------------------------------------------------------------
+# Python side: robustness (checkpoints, failure checks, resource estimate)
+# ----------------------------------------------------------------------------
 
-    Parameters
-    ----------
-    travel : mm of travel after the preload (default: the config's).
-    progress : show a tqdm bar of the travel with an ETA.
-    output_interval, snapshot_interval : mm of travel between history rows and
-        between snapshots (defaults from the config's simulation block).
+#: Defaults of the config's ``robustness`` block (the schema fills them; docs/robustness.md).
+ROBUSTNESS_DEFAULTS = {
+    "checkpoint": True,
+    "checkpoint_interval_steps": None,
+    "checkpoint_interval_minutes": 2.0,
+    "checkpoint_dir": None,
+    "energy_error_limit": 0.05,
+    "penetration_limit": 0.1,
+    "wall_time_limit_minutes": 240.0,
+    "memory_limit_mb": None,
+    "throughput": 2.0e7,
+}
+
+#: Memory (bytes) that building and writing the run file adds on top of the state:
+#: xarray and netCDF4 imported and one file written, measured (docs/robustness.md).
+OUTPUT_ALLOWANCE_BYTES = 60e6
+
+#: Bytes one history row takes as a dict of Python floats (measured: about 2.4 kB).
+ROW_BYTES = 3000
+
+#: Names of the wheel-state entries (for messages).
+WS_NAMES = (
+    "x", "y", "v_y", "rotation", "F_x", "F_y", "M_z", "travel", "angular speed", "v_x",
+    "work", "damping energy", "friction energy", "max penetration", "contacts", "rebuilds",
+    "penalty energy", "stick energy", "pending dx", "pending drotation", "pending dy",
+    "pending F_x", "pending M_z", "pending load 0", "pending load 1", "pending rebuild",
+    "pending",
+)
+
+#: Solver state fields saved in a checkpoint (all arrays of :class:`explicit.State`).
+STATE_FIELDS = ("x", "v", "f", "history", "damage", "deleted", "dissipated", "reaction",
+                "plane_force", "plane_disp", "visc_state", "acc")
+
+
+def robustness_options(config: dict) -> dict:
+    """The ``robustness`` block with its defaults (:data:`ROBUSTNESS_DEFAULTS`)."""
+    out = dict(ROBUSTNESS_DEFAULTS)
+    out.update(config.get("robustness") or {})
+    return out
+
+
+class RunFailure(RuntimeError):
+    """A run stopped by a failure check; the message is one line.
+
+    Attributes: ``step``, ``time`` (s), ``travel`` (mm), ``quantity``, ``value``,
+    ``where`` (node or element), ``limit`` and ``limit_key`` (the config key), and
+    ``files``, the diagnostic files written (a VTU snapshot and the history so far).
     """
-    from tqdm import tqdm
 
-    from .run_output import run_dataset
+    what = "run failed"
 
-    t_start = _time.perf_counter()
+    def __init__(self, step: int, time: float, travel: float, quantity: str, value: float,
+                 where: str, limit: float | None = None, limit_key: str | None = None):
+        super().__init__()
+        self.step, self.time, self.travel = int(step), float(time), float(travel)
+        self.quantity, self.value, self.where = quantity, float(value), where
+        self.limit, self.limit_key = limit, limit_key
+        self.files: list[str] = []
+        self.note = ""
+
+    def __str__(self) -> str:
+        text = (f"{self.what} at step {self.step} (t = {self.time:.6g} s, travel "
+                f"{self.travel:.4f} mm): {self.quantity} = {self.value:.6g}")
+        if self.limit is not None:
+            text += f" > {self.limit:g} (robustness.{self.limit_key})"
+        text += f" at {self.where}"
+        if self.files:
+            text += "; last state in " + ", ".join(self.files)
+        return text + self.note
+
+
+class NonFiniteState(RunFailure, FloatingPointError):
+    """NaN or Inf in the positions, velocities, forces, wheel state or energies."""
+
+    what = "non-finite state"
+
+
+class InvertedElement(RunFailure):
+    """A triangle whose signed area has reached zero or changed sign."""
+
+    what = "inverted triangle"
+
+
+class RunawayPenetration(RunFailure):
+    """A contact penetration past ``robustness.penetration_limit`` (mm)."""
+
+    what = "runaway contact penetration"
+
+
+class EnergyBalanceFailure(RunFailure):
+    """A relative energy balance error past ``robustness.energy_error_limit``."""
+
+    what = "energy balance error past its limit"
+
+
+class RunInterrupted(Exception):
+    """The run stopped on request (SIGTERM, Ctrl-C) at a history row.
+
+    ``step`` is the last step done; ``checkpoint`` the checkpoint written there (or None).
+    """
+
+    def __init__(self, step: int, checkpoint: str | None):
+        self.step, self.checkpoint = step, checkpoint
+        where = f"checkpoint {checkpoint}; rerun the same command to resume" if checkpoint \
+            else "no checkpoint (checkpointing is off)"
+        super().__init__(f"interrupted at step {step}: {where}")
+
+
+def node_label(setup: WheelRailSetup, i: int) -> str:
+    """``node i (particle node k)`` or ``node i (rail node)``: i is the VTU point index."""
+    nr = setup.n_rail_nodes
+    return f"node {i} (particle node {i - nr})" if i >= nr else f"node {i} (rail node)"
+
+
+def triangle_label(setup: WheelRailSetup, t: int) -> str:
+    """``triangle t (particle triangle k)`` or ``(rail)``: t is the VTU cell index."""
+    mr = setup.n_rail_triangles
+    return f"triangle {t} (particle triangle {t - mr})" if t >= mr else f"triangle {t} (rail)"
+
+
+def signed_areas(x: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Signed area (mm^2) of each triangle at positions ``x`` (mm); > 0 counter-clockwise."""
+    p = x[triangles]
+    e1 = p[:, 1] - p[:, 0]
+    e2 = p[:, 2] - p[:, 0]
+    return 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+
+
+def deepest_contact(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> tuple[int, float, str]:
+    """The node in contact deepest now: ``(node, penetration mm, kind)``; node -1 if none.
+
+    Wheel contact: ``R - |x - c|`` of the wheel's candidate nodes; node-to-segment
+    contact: the last penetration the contact kernel kept per node (``cd.pen_off``).
+    """
+    cd = setup.cd
+    best = (-1, 0.0, "none")
+    wn = cd.wheel_nodes
+    if wn.size:
+        x = st.x[wn]
+        pen = setup.wp.radius - np.hypot(x[:, 0] - ws[W_X], x[:, 1] - ws[W_Y])
+        pen = np.where(np.isfinite(pen), pen, -np.inf)
+        k = int(np.argmax(pen))
+        if pen[k] > best[1]:
+            best = (int(wn[k]), float(pen[k]), "wheel")
+    seg = cd.pen_off[:, 1]
+    seg = np.where(np.isfinite(seg), seg, -np.inf)
+    k = int(np.argmax(seg))
+    if seg[k] > best[1]:
+        best = (k, float(seg[k]), "node-to-segment")
+    return best
+
+
+def check_state(setup: WheelRailSetup, st: ex.State, ws: np.ndarray, e: dict, limits: dict,
+                orientation: np.ndarray) -> RunFailure | None:
+    """The first failure the state shows, or None.
+
+    Checked in this order: non-finite positions, velocities, forces (per node), wheel
+    state and energies; a triangle whose signed area, times its initial orientation
+    (``orientation``, +1 or -1 per model triangle), is <= 0; the largest penetration
+    so far against ``limits["penetration_limit"]`` (mm); the energy balance error of
+    ``e`` (:func:`energies`) against ``limits["energy_error_limit"]``.
+    """
+    step, t, s = st.step, st.time, float(ws[W_S])
+    for name, arr in (("position", st.x), ("velocity", st.v), ("force", st.f)):
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            i, c = (int(a[0]) for a in np.nonzero(bad))
+            return NonFiniteState(step, t, s, f"{name} {'xy'[c]}", float(arr[i, c]),
+                                  node_label(setup, i))
+    bad = ~np.isfinite(ws)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        name = WS_NAMES[k] if k < len(WS_NAMES) else f"state[{k}]"
+        return NonFiniteState(step, t, s, f"wheel {name}", float(ws[k]), "the wheel")
+    for key, val in e.items():
+        energy = key.startswith(("E_", "W_")) or key == "energy_balance_error"
+        if energy and not math.isfinite(val):
+            return NonFiniteState(step, t, s, key, val, "the energy sums")
+    area = signed_areas(st.x, setup.solver.model.triangles) * orientation
+    if (area <= 0.0).any():
+        k = int(np.argmin(area))
+        n_bad = int((area <= 0.0).sum())
+        where = triangle_label(setup, k) + (f", {n_bad} inverted in all" if n_bad > 1 else "")
+        return InvertedElement(step, t, s, "signed area (mm^2)", float(area[k]), where)
+    pen_limit = float(limits["penetration_limit"])
+    if ws[W_MAXPEN] > pen_limit:
+        i, depth, kind = deepest_contact(setup, st, ws)
+        where = (f"the deepest contact now: {node_label(setup, i)}, {depth:.4g} mm ({kind})"
+                 if i >= 0 else "no contact now")
+        return RunawayPenetration(step, t, s, "max_penetration (mm)", float(ws[W_MAXPEN]),
+                                  where, pen_limit, "penetration_limit")
+    e_limit = float(limits["energy_error_limit"])
+    if e.get("energy_balance_error", 0.0) > e_limit:
+        speed = np.hypot(st.v[:, 0], st.v[:, 1])
+        i = int(np.argmax(speed))
+        where = f"the fastest {node_label(setup, i)}, |v| = {speed[i]:.3g} mm/s"
+        return EnergyBalanceFailure(step, t, s, "energy_balance_error",
+                                    float(e["energy_balance_error"]), where, e_limit,
+                                    "energy_error_limit")
+    return None
+
+
+def capture_state(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
+    """Copies of every mutable array of a run: solver state, wheel, wheel params, contact.
+
+    Keys ``st.<field>``, ``st.scalars`` (``dt`` s, ``e_total0`` mJ), ``ws``, ``wp``
+    (:data:`WheelParams` as floats: the preload may have been extended), ``cd.<field>``
+    for every array of :data:`ContactData` and ``cdscalar.<field>`` for its numbers.
+    """
+    out = {f"st.{k}": np.array(getattr(st, k), copy=True) for k in STATE_FIELDS}
+    out["st.scalars"] = np.array([st.dt, st.e_total0], dtype=np.float64)
+    out["ws"] = ws.copy()
+    out["wp"] = np.array(tuple(setup.wp), dtype=np.float64)
+    for name, val in zip(setup.cd._fields, setup.cd):
+        if isinstance(val, np.ndarray):
+            out[f"cd.{name}"] = val.copy()
+        else:
+            out[f"cdscalar.{name}"] = np.array(val, dtype=np.float64)
+    return out
+
+
+def restore_state(setup: WheelRailSetup, st: ex.State, ws: np.ndarray, saved: dict) -> None:
+    """Put a :func:`capture_state` back: ``st`` and ``ws`` in place, ``setup.wp`` and ``setup.cd``.
+
+    Raises ValueError when an array does not fit this model (shape or dtype): the
+    checkpoint is from another model. The contact pair list may be longer than the
+    current one (it grows during a run).
+    """
+    from .checkpoint import CheckpointError
+
+    def take(key, like, any_length=False):
+        if key not in saved:
+            raise CheckpointError(f"checkpoint has no {key!r} (another model or version)")
+        arr = saved[key]
+        if arr.dtype != like.dtype or arr.ndim != like.ndim or (
+                not any_length and arr.shape != like.shape):
+            raise CheckpointError(
+                f"checkpoint array {key} is {arr.dtype}{list(arr.shape)}, this model needs "
+                f"{like.dtype}{list(like.shape)} (another model)")
+        return np.array(arr, copy=True, order="C")
+
+    for k in STATE_FIELDS:
+        setattr(st, k, take(f"st.{k}", getattr(st, k)))
+    st.dt, st.e_total0 = (float(v) for v in saved["st.scalars"])
+    ws[:] = take("ws", ws)
+    setup.wp = WheelParams(*(float(v) for v in take("wp", np.array(tuple(setup.wp)))))
+    new = {}
+    for name, val in zip(setup.cd._fields, setup.cd):
+        if isinstance(val, np.ndarray):
+            new[name] = take(f"cd.{name}", val, any_length=(name == "pair_seg"))
+        elif float(saved.get(f"cdscalar.{name}", np.nan)) != float(val):
+            raise CheckpointError(f"checkpoint contact parameter {name} differs (another model)")
+    setup.cd = setup.cd._replace(**new)
+
+
+def _pack_history(rows: list[dict], snaps: list[dict]) -> tuple[dict, dict]:
+    """History rows and snapshots as arrays (``rows``, ``snaps.<key>``) and their key lists."""
+    row_keys = list(rows[0])
+    arrays = {"rows": np.array([[r[k] for k in row_keys] for r in rows], dtype=np.float64)}
+    snap_keys = list(snaps[0]) if snaps else []
+    for key in snap_keys:
+        arrays[f"snaps.{key}"] = np.stack([np.asarray(s[key]) for s in snaps])
+    return arrays, {"row_keys": row_keys, "snap_keys": snap_keys}
+
+
+def _unpack_history(arrays: dict, header: dict) -> tuple[list[dict], list[dict]]:
+    keys = header["row_keys"]
+    rows = [{k: float(v) for k, v in zip(keys, line)} for line in arrays["rows"]]
+    snaps = []
+    skeys = header["snap_keys"]
+    n = arrays[f"snaps.{skeys[0]}"].shape[0] if skeys else 0
+    for j in range(n):
+        snap = {}
+        for k in skeys:
+            v = arrays[f"snaps.{k}"][j]
+            snap[k] = float(v) if v.ndim == 0 else np.array(v, copy=True)
+        snaps.append(snap)
+    return rows, snaps
+
+
+def _rss_bytes() -> float:
+    """Resident memory of this process now (bytes); the peak where /proc is missing."""
+    try:
+        with open("/proc/self/statm") as f:
+            return float(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        import resource
+
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
+
+
+def machine_memory_bytes() -> float | None:
+    """Physical memory of the machine (bytes), or None where unknown."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def estimate_resources(setup: WheelRailSetup, travel: float | None = None,
+                       output_interval: float | None = None,
+                       snapshot_interval: float | None = None) -> dict:
+    """Steps, wall time and peak memory a run will take, before it starts.
+
+    Steps: ``(preload_time + accel_time / 2 + travel / speed) / dt`` (the smooth speed
+    ramp lags a constant speed by ``accel_time / 2``; preload extensions not
+    counted). Wall time: ``steps * (triangles + cohesive) / throughput`` with
+    ``robustness.throughput`` (element updates/s, from the benchmark: docs/robustness.md).
+    Memory: this process's resident memory now, plus a copy of the state for the
+    failure replay and one for the checkpoint, the history rows and snapshots (three
+    copies: lists, dataset, file buffer) and :data:`OUTPUT_ALLOWANCE_BYTES`.
+
+    Returns ``steps``, ``wall_s``, ``memory_mb`` and the limits ``wall_limit_s``,
+    ``memory_limit_mb`` with ``warnings`` (one line each, empty when within them).
+    """
     sim = simulation_options(setup.config)
+    rb = robustness_options(setup.config)
+    wp, sv = setup.wp, setup.solver
     travel = float(travel if travel is not None else setup.config["wheel"]["travel"])
     out_mm = float(output_interval or sim["output_interval"])
     snap_mm = float(snapshot_interval or sim["snapshot_interval"])
+    t_end = wp.preload_time + 0.5 * wp.accel_time + travel / wp.speed
+    steps = int(math.ceil(t_end / sv.dt))
+    n_el = sv.model.n_triangles + sv.model.n_cohesive
+    wall = steps * n_el / float(rb["throughput"])
+    st_bytes = sum(a.nbytes for a in sv.initial_state().arrays())
+    cd_bytes = sum(a.nbytes for a in setup.cd if isinstance(a, np.ndarray))
+    n_rows = travel / out_mm + 3
+    n_snaps = travel / snap_mm + 3
+    nr = setup.n_rail_nodes
+    snap_bytes = 16 * (sv.model.n_nodes - nr) + 9 * setup.particle_cohesive + 8 * (
+        setup.particle_triangles.shape[0]) + 64
+    mem = (_rss_bytes() + 2 * (st_bytes + cd_bytes) + 3 * (n_rows * ROW_BYTES
+                                                          + n_snaps * snap_bytes)
+           + OUTPUT_ALLOWANCE_BYTES)
+    limit_mb = rb["memory_limit_mb"]
+    if limit_mb is None:
+        total = machine_memory_bytes()
+        limit_mb = 0.8 * total / 1e6 if total else None
+    wall_limit = float(rb["wall_time_limit_minutes"]) * 60.0
+    warnings = []
+    if wall > wall_limit:
+        warnings.append(
+            f"warning: estimated wall time {wall / 60:.1f} min exceeds "
+            f"robustness.wall_time_limit_minutes = {wall_limit / 60:g} min")
+    if limit_mb is not None and mem / 1e6 > limit_mb:
+        warnings.append(
+            f"warning: estimated memory {mem / 1e6:.0f} MB exceeds "
+            f"robustness.memory_limit_mb = {limit_mb:.0f} MB")
+    return {"steps": steps, "wall_s": wall, "memory_mb": mem / 1e6, "wall_limit_s": wall_limit,
+            "memory_limit_mb": limit_mb, "warnings": warnings}
+
+
+def _write_failure_files(setup, st, ws, rows, snaps, info, failure: RunFailure,
+                         stem: Path) -> None:
+    """``<stem>.failed.vtu`` (state at the failure) and ``<stem>.failed.nc`` (history so far).
+
+    The VTU has the current positions (reference ones where a position is not
+    finite); its point and cell numbers are the ``node`` and ``triangle`` numbers the
+    message gives. What cannot be written is named in ``failure.note``.
+    """
+    from .outputs import write_netcdf, write_vtu
+    from .run_output import run_dataset
+
+    message = str(failure)
+    vtu = Path(f"{stem}.failed.vtu")
     sv = setup.solver
-    st = sv.initial_state()
-    ws = initial_wheel_state(setup)
-    rows: list[dict] = []
-    snaps: list[dict] = []
-    record(setup, st, ws, rows)
-    preload = settle_preload(setup, st, ws)
-    record(setup, st, ws, rows)
-    snaps.append(snapshot(setup, st, ws))
-    steps_per_out = max(1, int(round(out_mm / (setup.wp.speed * sv.dt))))
-    next_snap = snap_mm
-    bar = tqdm(total=travel, unit="mm", desc=setup.case.name if setup.case else "no particle",
-               disable=not progress, bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} mm "
-               "[{elapsed}<{remaining}]")
-    done = False
-    while not done:
-        s0 = ws[W_S]
-        _, done = advance(setup, st, ws, steps_per_out, travel_end=travel)
-        row = record(setup, st, ws, rows)
-        bar.update(min(ws[W_S], travel) - min(s0, travel))
-        if not np.isfinite(row["F_x"]) or not np.isfinite(st.x).all():
-            raise FloatingPointError(
-                f"non-finite state at step {st.step}, t = {st.time:.6g} s, "
-                f"wheel travel {ws[W_S]:.3f} mm")
-        if ws[W_S] >= next_snap - 1e-9 or done:
-            snaps.append(snapshot(setup, st, ws))
-            next_snap += snap_mm
-    bar.close()
-    wall = _time.perf_counter() - t_start
+    try:
+        with np.errstate(all="ignore"):
+            snap = sv.snapshot(st)
+        write_vtu(vtu, sv.model, snap, deformed=bool(np.isfinite(st.x).all()))
+        failure.files.append(str(vtu))
+    except Exception as exc:  # a diagnostic file must not hide the failure
+        failure.note += f" (VTU not written: {exc.__class__.__name__}: {exc})"
+    nc = Path(f"{stem}.failed.nc")
+    try:
+        attrs = dict(info, failure=message, steps=st.step)
+        ds = run_dataset(rows, snaps + [snapshot(setup, st, ws)], HISTORY_UNITS, attrs,
+                         setup.particle_triangles - setup.n_rail_nodes)
+        write_netcdf(ds, nc)
+        failure.files.append(str(nc))
+    except Exception as exc:
+        failure.note += f" (history not written: {exc.__class__.__name__}: {exc})"
+
+
+def _replay_to_failure(setup, st, ws, saved, n_steps, travel, limits, orientation):
+    """From the state ``saved`` before the chunk, step one by one to the first failure."""
+    restore_state(setup, st, ws, saved)
+    for _ in range(n_steps):
+        _, done = advance(setup, st, ws, 1, travel_end=travel)
+        failure = check_state(setup, st, ws, energies(setup, st, ws), limits, orientation)
+        if failure is not None or done:
+            return failure
+    return None
+
+
+def _run_info(setup: WheelRailSetup, st: ex.State, preload: dict, wall: float) -> dict:
     n_frag, _ = fragments(setup)
-    info = {
+    sv = setup.solver
+    return {
         "case": setup.case.name if setup.case else "no_particle",
         "study": setup.case.study if setup.case else "none",
         "label": setup.case.label if setup.case else "none",
@@ -887,7 +1249,175 @@ def run(setup: WheelRailSetup, travel: float | None = None, progress: bool = Tru
         "preload_load_residual": preload["load_residual"],
         "final_fragments": n_frag,
     }
+
+
+def run(setup: WheelRailSetup, travel: float | None = None, progress: bool = True,
+        output_interval: float | None = None, snapshot_interval: float | None = None,
+        attrs: dict | None = None, checkpoint: str | Path | None = None,
+        failure_stem: str | Path | None = None, stop_requested=None, log=None) -> RunResult:
+    """Preload, then roll or slide the wheel over ``travel`` mm; record everything.
+
+    Parameters
+    ----------
+    travel : mm of travel after the preload (default: the config's).
+    progress : show a tqdm bar of the travel with an ETA.
+    output_interval, snapshot_interval : mm of travel between history rows and
+        between snapshots (defaults from the config's simulation block).
+    checkpoint : checkpoint file (:mod:`sandrepro.checkpoint`), or None for none. If
+        it exists the run resumes from it (it must belong to this config, case and
+        code); one is written after the preload and then at the history row where
+        ``robustness.checkpoint_interval_steps`` steps or
+        ``robustness.checkpoint_interval_minutes`` have passed; it is deleted when
+        the run finishes. The history is bit-identical to an uninterrupted run's.
+    failure_stem : where a failed run leaves ``<stem>.failed.vtu`` and
+        ``<stem>.failed.nc`` (None: nowhere); stale ones are deleted on success.
+    stop_requested : callable checked at each history row; when it returns True
+        the run writes a checkpoint and raises :class:`RunInterrupted`.
+    log : callable taking one line of text (resume notices), or None.
+
+    Raises
+    ------
+    RunFailure
+        (its subclasses) when a check of :func:`check_state` fails at a history row;
+        the step named is the first that fails, found by replaying the chunk step by
+        step (a failure in the preload is named at the end of the preload).
+    """
+    from tqdm import tqdm
+
+    from . import checkpoint as ckpt
+    from .run_output import run_dataset
+
+    t_start = _time.perf_counter()
+    sim = simulation_options(setup.config)
+    limits = robustness_options(setup.config)
+    travel = float(travel if travel is not None else setup.config["wheel"]["travel"])
+    out_mm = float(output_interval or sim["output_interval"])
+    snap_mm = float(snapshot_interval or sim["snapshot_interval"])
+    sv = setup.solver
+    model = sv.model
+    orientation = np.where(signed_areas(model.nodes, model.triangles) >= 0.0, 1.0, -1.0)
+    st = sv.initial_state()
+    ws = initial_wheel_state(setup)
+    say = log or (lambda text: None)
+    case_name = setup.case.name if setup.case else "no_particle"
+    ck_path = Path(checkpoint) if checkpoint is not None else None
+    expected = ckpt.fingerprint(
+        setup.config, case_name, travel=travel, output_interval=out_mm,
+        snapshot_interval=snap_mm, n_nodes=model.n_nodes, n_triangles=model.n_triangles,
+        n_cohesive=model.n_cohesive, dt=sv.dt, slip_factor=setup.wp.slip_factor)
+    every_steps = limits["checkpoint_interval_steps"]
+    every_s = 60.0 * float(limits["checkpoint_interval_minutes"])
+    wall_before = 0.0
+    resumed_from = None
+    n_written = 0
+
+    def save_checkpoint():
+        nonlocal n_written, last_step, last_wall
+        arrays = capture_state(setup, st, ws)
+        hist, keys = _pack_history(rows, snaps)
+        arrays.update(hist)
+        header = dict(expected, step=st.step, time=st.time, travel_done=float(ws[W_S]),
+                      next_snap=next_snap, preload=preload, **keys,
+                      numba_threads=numba.get_num_threads(),
+                      wall_time_s=wall_before + _time.perf_counter() - t_start)
+        last_step, last_wall = st.step, _time.monotonic()
+        try:
+            ckpt.save(ck_path, arrays, header)
+        except OSError as exc:  # a full disk must not stop a run that can still finish
+            say(f"warning: checkpoint {ck_path} not written at step {st.step} ({exc})")
+            return
+        n_written += 1
+
+    if ck_path is not None:
+        ckpt.remove_stale(ck_path)
+    if ck_path is not None and ck_path.exists():
+        header, arrays = ckpt.load(ck_path)
+        ckpt.check(ck_path, header, expected)
+        restore_state(setup, st, ws, arrays)
+        rows, snaps = _unpack_history(arrays, header)
+        next_snap = float(header["next_snap"])
+        preload = header["preload"]
+        wall_before = float(header["wall_time_s"])
+        resumed_from = st.step
+        say(f"resuming from checkpoint {ck_path} at step {st.step} "
+            f"(travel {ws[W_S]:.4f} of {travel:g} mm)")
+        threads = header.get("numba_threads")
+        if threads != numba.get_num_threads():
+            say(f"warning: the checkpoint was written with {threads} numba threads, this run "
+                f"has {numba.get_num_threads()}: the history may differ in the last bits "
+                "from an uninterrupted run")
+    else:
+        rows: list[dict] = []
+        snaps: list[dict] = []
+        record(setup, st, ws, rows)
+        preload = settle_preload(setup, st, ws)
+        row = record(setup, st, ws, rows)
+        snaps.append(snapshot(setup, st, ws))
+        next_snap = snap_mm
+        failure = check_state(setup, st, ws, row, limits, orientation)
+        if failure is not None:
+            failure.where += " (found at the end of the preload)"
+            if failure_stem is not None:
+                info = _run_info(setup, st, preload, _time.perf_counter() - t_start)
+                _write_failure_files(setup, st, ws, rows[:-1], snaps[:-1], info, failure,
+                                     Path(failure_stem))
+            raise failure
+    last_step, last_wall = st.step, _time.monotonic()
+    if ck_path is not None and resumed_from is None:
+        save_checkpoint()
+    steps_per_out = max(1, int(round(out_mm / (setup.wp.speed * sv.dt))))
+    bar = tqdm(total=travel, unit="mm", desc=case_name, initial=min(float(ws[W_S]), travel),
+               disable=not progress, bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} mm "
+               "[{elapsed}<{remaining}]")
+    done = False
+    while not done:
+        s0 = ws[W_S]
+        before = capture_state(setup, st, ws)
+        _, done = advance(setup, st, ws, steps_per_out, travel_end=travel)
+        row = record(setup, st, ws, rows)
+        bar.update(min(ws[W_S], travel) - min(s0, travel))
+        failure = check_state(setup, st, ws, row, limits, orientation)
+        if failure is not None:
+            bar.close()
+            rows.pop()
+            first = _replay_to_failure(setup, st, ws, before, steps_per_out, travel, limits,
+                                       orientation)
+            failure = first or failure
+            if failure_stem is not None:
+                record(setup, st, ws, rows)
+                info = _run_info(setup, st, preload,
+                                 wall_before + _time.perf_counter() - t_start)
+                _write_failure_files(setup, st, ws, rows, snaps, info, failure,
+                                     Path(failure_stem))
+            raise failure
+        if ws[W_S] >= next_snap - 1e-9 or done:
+            snaps.append(snapshot(setup, st, ws))
+            next_snap += snap_mm
+        if done:
+            break
+        if ck_path is not None and (
+                (every_steps and st.step - last_step >= every_steps)
+                or _time.monotonic() - last_wall >= every_s):
+            save_checkpoint()
+        if stop_requested is not None and stop_requested():
+            bar.close()
+            if ck_path is not None:
+                save_checkpoint()
+            raise RunInterrupted(st.step, str(ck_path) if ck_path is not None else None)
+    bar.close()
+    wall = wall_before + _time.perf_counter() - t_start
+    info = _run_info(setup, st, preload, wall)
     info.update(attrs or {})
     ds = run_dataset(rows, snaps, HISTORY_UNITS, info,
                      setup.particle_triangles - setup.n_rail_nodes)
-    return RunResult(ds, preload, wall, st.step)
+    if failure_stem is not None:
+        for suffix in (".failed.vtu", ".failed.nc"):
+            Path(f"{failure_stem}{suffix}").unlink(missing_ok=True)
+    return RunResult(ds, preload, wall, st.step, resumed_from, n_written,
+                     str(ck_path) if ck_path is not None else None)
+
+
+def finish_checkpoint(result: RunResult) -> None:
+    """Delete the run's checkpoint (call once its output is safely written)."""
+    if result.checkpoint:
+        Path(result.checkpoint).unlink(missing_ok=True)

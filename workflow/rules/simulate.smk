@@ -26,9 +26,15 @@ rule warm_numba:
     shell:
         "sandrepro --config {input.config} run {CASES[0]} --set travel=0.01 "
         "--set simulation.preload_time=1e-7 --set simulation.load_ramp_time=0 --no-progress "
+        "--set robustness.checkpoint=false --set robustness.energy_error_limit=1e6 "
         "-o results/.numba_warm.nc > {log} 2>&1 && rm -f results/.numba_warm.nc"
 
 
+# A run checkpoints to results/runs/{case}.nc.ckpt.npz (beside its output, not a declared
+# output, so Snakemake leaves it when a job is killed): rerunning Snakemake after an
+# interruption redoes only the jobs whose run file is missing, and each of those resumes
+# from its checkpoint (docs/robustness.md). The run file itself appears only when
+# complete (written under a temporary name, then renamed).
 rule simulate:
     input:
         config="results/config.yaml",
@@ -44,4 +50,4 @@ rule simulate:
         "Running case {wildcards.case} (wheel over particle, explicit dynamics)"
     shell:
         "sandrepro --config {input.config} run {wildcards.case} --no-progress --json "
-        "-o {output.run} > {log} 2>&1"
+        "--mesh {input.mesh} -o {output.run} > {log} 2>&1"
