@@ -75,6 +75,12 @@ friction:
   particle: 0.5               # wheel-fragment, fragment-rail, fragment-fragment
   wheel_rail: 0.0             # frictionless
 
+sensitivity:                  # one case rerun with open choices changed (report, "Sensitivity")
+  case: size_0.71mm_traction  # a configured case (null: no sensitivity runs)
+  variants:                   # name: {config key: value}, as `sandrepro run --set`; null: off
+    half_speed: {simulation.wheel_speed: 10000.0}   # half the wheel speed (twice the run time)
+    fine_rail: {rail.fine_size: 0.05}               # half the rail surface size on the fine stretch
+
 cases:
   - {study: size, label: 0.71mm, operation: traction, particle: {diameter: 0.71}}
   - {study: size, label: 1.00mm, operation: traction, particle: {diameter: 1.00}}

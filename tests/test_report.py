@@ -163,7 +163,7 @@ def test_run_times_section_lists_every_run_and_the_totals(tmp_path):
     assert "Whole build, from its start stamp to this report: 125 s (2.1 min)." in text
     with_extra = report.run_times_section(runs, {"sensitivity: half_speed": runs[1]})
     assert "| sensitivity: half_speed | 101 |" in with_extra
-    assert "- 1 sensitivity runs: 101 s." in with_extra
+    assert "- 1 sensitivity run: 101 s." in with_extra
     assert f"Sum of every run: {total + 101:.0f} s" in with_extra
 
 

@@ -262,9 +262,10 @@ def run_times_section(
     table = md_table(["run"] + list(RUN_TIME_ATTRIBUTES.values()) + ["steps per s"], rows)
     n_cases = sum(1 for _, _, g in items if g == "cases")
     n_extra = len(items) - n_cases
-    lines = [f"- {n_cases} case runs: {_duration(total['cases'])} in all."]
+    lines = [f"- {n_cases} case run{'s' * (n_cases != 1)}: {_duration(total['cases'])} in all."]
     if n_extra:
-        lines.append(f"- {n_extra} sensitivity runs: {_duration(total['extra'])}.")
+        lines.append(f"- {n_extra} sensitivity run{'s' * (n_extra != 1)}: "
+                     f"{_duration(total['extra'])}.")
     lines.append(f"- Sum of every run: {_duration(total['cases'] + total['extra'])} "
                  "(one after the other; the workflow runs them in parallel on its cores).")
     lines.append(f"- Whole build, from its start stamp to this report: {_duration(build_elapsed)}.")

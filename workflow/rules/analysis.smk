@@ -101,6 +101,7 @@ rule aggregate:
 rule claims:
     input:
         datasets=expand("results/datasets/{study}.nc", study=STUDIES),
+        runs=runs_of(_CASES),
     output:
         claims="results/claims.json",
     log:
@@ -267,10 +268,34 @@ rule fig12:
         rules.figure_12.output,
 
 
+rule build_start:
+    output:
+        stamp=temp("results/build_start.json"),
+    params:
+        config_hash=CONFIG_HASH,
+    priority: 100
+    localrule: True
+    log:
+        "logs/build_start.log",
+    message:
+        "Stamping the start of the build (the report gives the elapsed time)"
+    run:
+        import json
+        import time
+
+        Path(output.stamp).parent.mkdir(parents=True, exist_ok=True)
+        Path(output.stamp).write_text(json.dumps({"started": time.time()}))
+        Path(log[0]).write_text(f"build started {time.ctime()}\n")
+
+
 rule report:
     input:
         datasets=expand("results/datasets/{study}.nc", study=STUDIES),
         claims="results/claims.json",
+        runs=runs_of(_CASES),
+        sensitivity_base=lambda wc: sensitivity_base(),
+        sensitivity_runs=lambda wc: sensitivity_runs(),
+        build_stamp="results/build_start.json",
         figures=expand("results/figures/{fig}.png", fig=available_figures()),
         mesh_summaries=lambda wc: expand("results/meshes/particles/{particle}.json",
                                          particle=PARTICLES)
@@ -282,9 +307,10 @@ rule report:
     params:
         figure_names=available_figures(),
         config_hash=CONFIG_HASH,
+        sensitivity=lambda wc: sensitivity_params(),
     log:
         "logs/report.log",
     message:
-        "Writing the reproduction report (claims table, diagnostics, figures)"
+        "Writing the reproduction report (claims, figures, sensitivity, run times, diagnostics)"
     script:
         "../scripts/report.py"

@@ -142,6 +142,25 @@ properties:
       particle: {type: number, minimum: 0, maximum: 1, description: "Coulomb coefficient"}
       wheel_rail: {type: number, minimum: 0, maximum: 1, default: 0.0}
 
+  sensitivity:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >
+      one configured case rerun with open choices changed (workflow/rules/sensitivity.smk);
+      the report compares each variant's peak mu with the base run's. Optional: without a
+      case or variants, nothing is rerun.
+    properties:
+      case: {type: [string, "null"], default: null, description: "a configured case name (null: no sensitivity runs)"}
+      variants:
+        type: object
+        default: {}
+        description: "variant name -> {config key: value} given to `sandrepro run --set` (dotted keys, e.g. simulation.wheel_speed); a variant set to null is off"
+        propertyNames: {pattern: "^[A-Za-z0-9_]+$"}
+        additionalProperties:
+          type: [object, "null"]
+          propertyNames: {pattern: "^[A-Za-z_][A-Za-z0-9_]*(\\.[A-Za-z_][A-Za-z0-9_]*)*$"}
+
   cases:
     type: array
     minItems: 1

@@ -11,7 +11,8 @@ with rule_log(snakemake.log[0]):
     for path in snakemake.input.datasets:
         ds = read_dataset(path)
         datasets[ds.attrs["study"]] = ds
-    claims = evaluate_claims(datasets)
+    # claim 9 reads the fragment snapshots of the run files
+    claims = evaluate_claims(datasets, runs=list(snakemake.input.runs))
     write_json(claims, snakemake.output.claims)
     for c in claims:
         print(f"claim {c['id']}: {c['verdict']}: {c['ours']}")

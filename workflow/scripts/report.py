@@ -16,6 +16,17 @@ with rule_log(snakemake.log[0]):
     with open(snakemake.input.claims) as f:
         claims = json.load(f)
     figures = dict(zip(snakemake.params.figure_names, snakemake.input.figures))
+    sens = snakemake.params.sensitivity
+    sensitivity = None
+    if sens["variants"]:
+        sensitivity = {
+            "case": sens["case"],
+            "base": snakemake.input.sensitivity_base[0],
+            "variants": {
+                name: {"path": path, "set": sens["variants"][name]}
+                for name, path in zip(sens["variants"], snakemake.input.sensitivity_runs)
+            },
+        }
     build_report(
         datasets,
         claims,
@@ -25,5 +36,8 @@ with rule_log(snakemake.log[0]):
         mesh_summaries=list(snakemake.input.mesh_summaries),
         template=snakemake.input.template,
         config_hash=snakemake.params.config_hash,
+        runs=list(snakemake.input.runs),
+        sensitivity=sensitivity,
+        build_stamp=snakemake.input.build_stamp,
     )
     print(f"wrote {snakemake.output.md} and {snakemake.output.html}")
