@@ -93,8 +93,14 @@ def test_save_load_round_trip_is_exact_and_atomic(tmp_path, monkeypatch):
 def test_damaged_checkpoint_and_stale_temporary_files(tmp_path):
     path = tmp_path / "run.nc.ckpt.npz"
     path.write_bytes(b"not a zip file")
-    with pytest.raises(ckpt.CheckpointError, match="cannot read checkpoint .*--fresh"):
+    with pytest.raises(ckpt.CheckpointError, match="not an .npz archive.*--fresh"):
         ckpt.load(path)
+    ckpt.save(path, {"x": np.arange(1000.0)}, {"step": 1})
+    whole = path.read_bytes()
+    for cut in (len(whole) // 2, len(whole) - 10):  # a copy cut short
+        path.write_bytes(whole[:cut])
+        with pytest.raises(ckpt.CheckpointError, match="cannot read checkpoint .*--fresh"):
+            ckpt.load(path)
     stale = tmp_path / ".run.nc.ckpt.npz.x1y2.tmp"  # what a SIGKILL during save leaves
     stale.write_bytes(b"PK")
     assert ckpt.remove_stale(path) == [stale] and not stale.exists()
@@ -243,7 +249,6 @@ def test_interrupted_snakemake_rerun_redoes_only_the_incomplete_job(root, tmp_pa
             assert proc.poll() is None, (tmp_path / "smk.log").read_text()
             assert time.monotonic() - t0 < 300
             time.sleep(0.005)
-        time.sleep(0.3)
         os.killpg(proc.pid, signal.SIGKILL)  # Snakemake, its job shell and the run
         proc.wait(timeout=60)
     first, second = pair

@@ -140,6 +140,8 @@ def load(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
     """Read a checkpoint: ``(header, arrays)``; a damaged file raises :class:`CheckpointError`."""
     path = Path(path)
     hint = "delete it or run with --fresh to start over"
+    if not zipfile.is_zipfile(path):
+        raise CheckpointError(f"cannot read checkpoint {path} (not an .npz archive); {hint}")
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
