@@ -55,6 +55,7 @@ simulation:                   # open choices of the explicit run (docs/wheel_rai
   bulk_viscosity: [0.06, 1.2] # Abaqus defaults (linear, quadratic)
   penalty_factor: 2.0         # wheel contact penalty: factor * E / element size
   segment_penalty_factor: 1.0 # fragment and rail contact penalty: factor * cohesive k_n
+  contact_damping: 0.2        # normal contact damping, fraction of critical (LS-DYNA VDC 20 %)
   contact_capture: 0.05       # mm, deepest penetration a node-segment pair is taken at
   contact_skin: 0.02          # mm, Verlet skin of the contact search
   output_interval: 0.25       # mm of travel between history rows

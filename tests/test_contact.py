@@ -36,6 +36,8 @@ def wheel_call(x, v, nodes, centre, radius, wv, omega, k, kt, mu, slip, dt):
         float(dt),
         force,
         wf,
+        np.ones(x.shape[0]),
+        0.0,
     )
     wheel_call.energies = energies
     return force, wf, pen, n_act
@@ -77,6 +79,8 @@ class Scene:
         self.pen_off = np.full((n, 2), -2.0)
         self.k_class = np.ones((2, 2))
         self.kt_used = np.zeros(n)
+        self.mass = np.ones(n)
+        self.damping = 0.0
 
     @property
     def radius(self):
@@ -127,6 +131,8 @@ class Scene:
             force,
             self.pen_off,
             self.kt_used,
+            self.mass,
+            self.damping,
         )
         return force, pen, n_act
 
@@ -866,6 +872,8 @@ def test_segment_contact_step_rebuilds_only_when_needed():
         force,
         s.pen_off,
         s.kt_used,
+        s.mass,
+        s.damping,
     )
     pen, n, rebuilt, *_ = C.segment_contact_step(*args(False))
     assert rebuilt and n == 2 and pen == pytest.approx(0.001)
@@ -900,3 +908,37 @@ def test_class_pair_factor_stiffens_the_rail_and_reports_penetration_per_kind():
     f, pen, n_act = s.forces()
     np.testing.assert_allclose(f[2:, 1], 0.25 * k * delta, rtol=1e-12)
     assert s.work.fmeta[C.FMETA_PEN_PARTICLE] == pytest.approx(delta)
+
+
+@pytest.mark.parametrize("zeta", [0.05, 0.2])
+def test_contact_damping_gives_the_damped_oscillator_restitution_and_books_its_energy(zeta):
+    """A block dropped on a segment with contact damping zeta rebounds with the restitution
+    of a spring-dashpot whose force may not pull, and the energy lost is in d_friction."""
+    k, m, v0 = 1.0e5, 1.0e-9, 1.0e3  # N/mm per node, t per node, mm/s
+    omega = math.sqrt(k / m)
+    dt = 0.005 * 2 / omega
+    x, seg, cls = block_on_rail(2e-4)
+    s = Scene(x, seg, cls, k=k, kt=1e4, capture=0.02, skin=0.01)
+    s.mass = np.full(x.shape[0], m)
+    s.damping = zeta
+    s.mu_matrix = np.zeros((2, 2))
+    v = np.zeros_like(x)
+    v[2:] = [0.0, -v0]
+    dissipated = 0.0
+    for _ in range(3000):
+        step_block(x, v, m, dt, 1, s, np.zeros(2))
+        dissipated += s.energies[2]
+    v1 = v[2, 1]
+    # no-tension spring-dashpot: integrate the same oscillator finely (reference)
+    y, vy, t_step = 0.0, -v0, dt / 50
+    while True:
+        f = -k * y - 2 * zeta * math.sqrt(k * m) * vy if y < 0 else 0.0
+        f = max(f, 0.0) if y < 0 else 0.0
+        vy += t_step * f / m
+        y += t_step * vy
+        if y >= 0 and vy > 0:
+            break
+    assert v1 == pytest.approx(vy, rel=0.01)
+    assert v1 < v0 * math.exp(-0.5 * math.pi * zeta)  # it does damp
+    e_lost = 0.5 * m * 2 * (v0 ** 2 - v1 ** 2)  # two block nodes
+    assert dissipated == pytest.approx(e_lost, rel=0.02)

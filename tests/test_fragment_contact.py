@@ -52,7 +52,7 @@ def contact_data(mesh, x):
         0.02, 0.0, work.node_mark, work.cell_start, work.cell_fill, work.cell_items,
         work.seg_list, work.seg_geom, work.node_normal, work.slave_nodes, work.pair_ptr,
         work.pair_seg, work.x_ref, work.meta, work.fmeta, np.full((n, 2), -2.0),
-        np.ones((2, 2)), np.zeros(n),
+        np.ones((2, 2)), np.zeros(n), 0.0,
     )
     wr.refresh_surfaces(x, mesh.cohesive, np.zeros(mesh.n_cohesive, np.bool_), cd, K_N, 1.0)
     return cd
@@ -66,7 +66,8 @@ def contact_force(cd, x):
         cd.k_scale, cd.capture, cd.ext_tol, cd.skin, 0.0, True, cd.node_mark,
         cd.cell_start, cd.cell_fill, cd.cell_items, cd.seg_list, cd.seg_geom,
         cd.node_normal, cd.slave_nodes, cd.pair_ptr, cd.pair_seg, cd.x_ref, cd.meta,
-        cd.fmeta, cd.slip_seg, f, cd.pen_off, cd.kt_used)
+        cd.fmeta, cd.slip_seg, f, cd.pen_off, cd.kt_used, np.ones(x.shape[0]),
+        cd.contact_damping)
     return f, pen, n, e_pen
 
 

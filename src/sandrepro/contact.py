@@ -173,6 +173,8 @@ def wheel_contact_forces(
     dt,
     force,
     wheel_force,
+    mass,
+    damping_ratio,
 ):
     """Penalty contact of a rigid analytic circle (the wheel) with nodes.
 
@@ -205,6 +207,14 @@ def wheel_contact_forces(
     wheel_force : (3,) float64
         ``[F_x, F_y, M_z]`` on the wheel about its centre (N, N, N mm); the
         reactions are *added*.
+    mass : (n_nodes,) float64
+        Nodal masses, t (for the contact damping).
+    damping_ratio : float
+        Contact damping as a fraction of critical: a node in contact also gets
+        ``-c (w . n) n`` with ``c = 2 zeta sqrt(k m)`` and ``w`` its velocity relative
+        to the other surface, the total normal force kept >= 0 (LS-DYNA's VDC; it
+        damps the penalty oscillation and the friction flutter of fragments pinched
+        under the wheel). Its dissipation is booked in ``d_friction``.
 
     Returns
     -------
@@ -217,8 +227,9 @@ def wheel_contact_forces(
     e_stick : float
         Energy in the stick springs ``sum f_t^2 / (2 k_t)``, mJ (a state function).
     d_friction : float
-        Energy dissipated by friction in this call, mJ (accumulate it), including
-        the stick energy of nodes that left the wheel (:func:`coulomb_return_map`).
+        Energy dissipated by friction and contact damping in this call, mJ
+        (accumulate it), including the stick energy of nodes that left the wheel
+        (:func:`coulomb_return_map`).
 
     Notes
     -----
@@ -257,13 +268,17 @@ def wheel_contact_forces(
         vsx = wheel_velocity[0] - omega * radius * ny
         vsy = wheel_velocity[1] + omega * radius * nx
         wt = (v[i, 0] - vsx) * tx + (v[i, 1] - vsy) * ty
+        wn = (v[i, 0] - vsx) * nx + (v[i, 1] - vsy) * ny
+        fd = -2.0 * damping_ratio * math.sqrt(k_node[i] * mass[i]) * wn
+        fd = max(fd, -fn)
+        d_fric -= fd * wn * dt
         ft, es, df = coulomb_return_map(
             slip[i, 0], slip[i, 1], tx, ty, wt * dt, kt_node[i], mu_node[i] * fn
         )
         slip[i, 0] = ft * tx
         slip[i, 1] = ft * ty
-        fx = fn * nx + ft * tx
-        fy = fn * ny + ft * ty
+        fx = (fn + fd) * nx + ft * tx
+        fy = (fn + fd) * ny + ft * ty
         force[i, 0] += fx
         force[i, 1] += fy
         wheel_force[0] -= fx
@@ -855,6 +870,8 @@ def segment_contact_forces(
     force,
     pen_off,
     kt_used,
+    mass,
+    damping_ratio,
 ):
     """Node-to-segment penalty forces with Coulomb friction over the stored pairs.
 
@@ -917,6 +934,10 @@ def segment_contact_forces(
         Stick stiffness each slave node had at its last contact, N/mm (read and
         updated): the stick energy released when the node leaves is
         ``|f_t|^2 / (2 kt_used)``.
+    mass, damping_ratio
+        Nodal masses (t) and the contact damping ratio, as in
+        :func:`wheel_contact_forces` (``c = 2 zeta sqrt(k m_slave)``, on the normal
+        velocity relative to the segment); the dissipation is in ``d_friction``.
 
     Returns
     -------
@@ -1061,6 +1082,10 @@ def segment_contact_forces(
         wx = v[i, 0] - na * v[a, 0] - nb * v[b, 0]
         wy = v[i, 1] - na * v[a, 1] - nb * v[b, 1]
         wt = wx * ex + wy * ey
+        wn = wx * nx + wy * ny
+        fd = -2.0 * damping_ratio * math.sqrt(kn_i * mass[i]) * wn
+        fd = max(fd, -fn)
+        d_fric -= fd * wn * dt
         ft, es, df = coulomb_return_map(
             slip[i, 0],
             slip[i, 1],
@@ -1076,8 +1101,8 @@ def segment_contact_forces(
         d_fric += df
         slip[i, 0] = ft * ex
         slip[i, 1] = ft * ey
-        fx = fn * nx + ft * ex
-        fy = fn * ny + ft * ey
+        fx = (fn + fd) * nx + ft * ex
+        fy = (fn + fd) * ny + ft * ey
         force[i, 0] += fx
         force[i, 1] += fy
         # Lever of the node about the interpolated point p = a + xi t.
@@ -1139,6 +1164,8 @@ def segment_contact_step(
     force,
     pen_off,
     kt_used,
+    mass,
+    damping_ratio,
 ):
     """One step of node-to-segment contact: rebuild the pairs if needed, add the forces.
 
@@ -1216,6 +1243,8 @@ def segment_contact_step(
         force,
         pen_off,
         kt_used,
+        mass,
+        damping_ratio,
     )
     return max_pen, n_active, rebuilt, e_pen, e_stick, d_fric
 

@@ -99,7 +99,7 @@ ContactData = namedtuple(
     "seg_nodes seg_active seg_excl seg_class seg_cohesive node_class contact_on mu_matrix "
     "node_group glue coh_alive capture ext_tol skin cell_size "
     "node_mark cell_start cell_fill cell_items seg_list seg_geom node_normal slave_nodes "
-    "pair_ptr pair_seg x_ref meta fmeta pen_off k_class kt_used",
+    "pair_ptr pair_seg x_ref meta fmeta pen_off k_class kt_used contact_damping",
 )
 
 
@@ -223,12 +223,12 @@ def finish_step(dt, st, acc, ws, wp, cd, mass):
         cd.capture, cd.ext_tol, cd.skin, cd.cell_size, rebuild, cd.node_mark,
         cd.cell_start, cd.cell_fill, cd.cell_items, cd.seg_list, cd.seg_geom,
         cd.node_normal, cd.slave_nodes, cd.pair_ptr, cd.pair_seg, cd.x_ref, cd.meta,
-        cd.fmeta, cd.slip_seg, st.f, cd.pen_off, cd.kt_used)
+        cd.fmeta, cd.slip_seg, st.f, cd.pen_off, cd.kt_used, mass, cd.contact_damping)
     if n_s < 0:
         return n_s
     pen_w, n_w, e_pw, e_sw, d_w = ct.wheel_contact_forces(
         st.x, st.v, cd.wheel_nodes, centre, wp.radius, wvel, ws[W_OMEGA], cd.k_node,
-        cd.kt_node, cd.mu_node, cd.slip_wheel, dt, st.f, wf)
+        cd.kt_node, cd.mu_node, cd.slip_wheel, dt, st.f, wf, mass, cd.contact_damping)
     if acc[ex.ACC_TIME] <= wp.preload_time:
         c = wp.damping
         e = 0.0
@@ -501,6 +501,7 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
         work.node_mark, work.cell_start, work.cell_fill, work.cell_items, work.seg_list,
         work.seg_geom, work.node_normal, work.slave_nodes, work.pair_ptr, work.pair_seg,
         work.x_ref, work.meta, work.fmeta, np.full((n, 2), -2.0), k_class, np.zeros(n),
+        float(sim.get("contact_damping", 0.0)),
     )
     refresh_surfaces(nodes, coh_conn, np.zeros(coh.shape[0], np.bool_), cd)
     w = config["wheel"]

@@ -111,6 +111,7 @@ properties:
         default: [0.06, 1.2]
       penalty_factor: {type: number, exclusiveMinimum: 0, default: 2.0, description: "wheel contact: factor * E / element size"}
       segment_penalty_factor: {type: number, exclusiveMinimum: 0, default: 1.0, description: "node-to-segment contact: factor * cohesive k_n"}
+      contact_damping: {type: number, minimum: 0, maximum: 1, default: 0.2, description: "normal contact damping, fraction of critical"}
       contact_capture: {type: number, exclusiveMinimum: 0, default: 0.05, description: "mm"}
       contact_skin: {type: number, exclusiveMinimum: 0, default: 0.02, description: "mm"}
       output_interval: {type: number, exclusiveMinimum: 0, default: 0.25, description: "mm of travel"}

@@ -227,6 +227,7 @@ def sliding_friction(mu: float = 0.5, reference_mu: float | None = None,
         "glue": glue, "k_node": k_node, "kt_node": kt_node, "k_scale": k_scale,
         "capture": capture, "ext_tol": ext_tol, "skin": skin, "cell_size": 0.0,
         "slip": slip, "force": fc, "pen_off": pen_off, "kt_used": np.zeros(n),
+        "mass": np.ones(n), "damping_ratio": 0.0,
         **{name: getattr(work, name) for name in (
             "node_mark", "cell_start", "cell_fill", "cell_items", "seg_list", "seg_geom",
             "node_normal", "slave_nodes", "pair_ptr", "pair_seg", "x_ref", "meta", "fmeta")},
