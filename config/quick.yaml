@@ -1,16 +1,37 @@
-# Quick config for smoke runs: two single-particle cases and one multi-particle case,
-# a coarser rail. Same schema as config.yaml.
+# Quick profile: the whole workflow (meshes, runs, datasets, every figure rule, claims, report,
+# one sensitivity variant) in a few minutes; tests/test_workflow_quick.py runs it end to end:
+#   snakemake --cores 2 --configfile config/quick.yaml
+# Snakemake merges this file over config/config.yaml (blocks key by key, lists replaced), so it
+# repeats every block it changes. Same schema as config.yaml.
+#
+# What is shortened, and why it still exercises every stage:
+# - the particles start 40 mm ahead (not 55) and the wheel travels 50 mm (not 110): the wheel
+#   still meets the particles from rest (a 1 mm particle clears the wheel at 40 mm: 40^2 / 2R =
+#   1.6 mm), crushes them and rolls 8 mm past; the slip ratio is kept (slip_reference_travel);
+# - the rail is shorter, with the fine 0.1 mm stretch only where the fragments go (32-62 mm);
+#   a 0.2 mm rail surface makes the braking runs unstable (energy error past its limit);
+# - three small cases: 0.71 mm under traction and braking (Figs. 4-6, 12) and "case2" as two
+#   0.71 mm particles under braking (Figs. 10, 11);
+# - the sensitivity reruns the 0.71 mm traction case once, at twice the wheel speed (half the
+#   steps); the paper config's variants are switched off (null).
 materials:
   rail: {E: 210000.0, nu: 0.3, density: 7.8e-09}
   particle: {E: 63000.0, nu: 0.22, density: 2.5e-09}
 cohesive: {k_n: 63000.0, k_s: 31500.0, N_max: 25.0, S_max: 12.0, G_n: 0.1, G_s: 0.2,
   eta: 2.0}
-wheel: {radius: 500.0, load: 60000.0, travel: 110.0, slip_rotation: 0.242}
-rail: {depth: 50.0, x_min: -40.0, x_max: 140.0, fine_x_min: 45.0, fine_x_max: 130.0,
-  fine_size: 0.2, surface_size: 2.0, depth_size: 8.0, grading_distance: 15.0}
-particles: {start: 55.0, initial_gap: 0.0, row_gap: 1.0}
+wheel: {radius: 500.0, load: 60000.0, travel: 50.0, slip_rotation: 0.242,
+  slip_reference_travel: 110.0}
+rail: {depth: 50.0, x_min: -30.0, x_max: 85.0, fine_x_min: 32.0, fine_x_max: 62.0,
+  fine_size: 0.1, surface_size: 1.0, depth_size: 8.0, grading_distance: 15.0}
+particles: {start: 40.0, initial_gap: 0.0, row_gap: 1.0}
 mesh: {element_size: 0.1, algorithm: 6, boundary_seed_factor: 1.15}
 friction: {particle: 0.5, wheel_rail: 0.0}
+sensitivity:
+  case: size_0.71mm_traction
+  variants:
+    half_speed: null
+    fine_rail: null
+    double_speed: {simulation.wheel_speed: 40000.0}
 cases:
 - study: size
   label: 0.71mm
@@ -23,5 +44,5 @@ cases:
 - study: number
   label: case2
   operation: braking
-  particle: {diameter: 1.0}
-  count: 4
+  particle: {diameter: 0.71}
+  count: 2

@@ -1,5 +1,8 @@
-"""The Snakemake workflow: the full DAG resolves, and fig03 builds from a clean copy."""
+"""The Snakemake workflow: the default target plans every stage, fig03 builds from a clean copy,
+bad config blocks stop with one line (the quick profile runs end to end in
+test_workflow_quick.py)."""
 
+import re
 import shutil
 import subprocess
 import sys
@@ -26,11 +29,68 @@ def _snakemake(*args, cwd):
     )
 
 
-def test_full_workflow_dag_resolves(root, tmp_path):
+def _job_counts(stdout):
+    """``{rule: count}`` from the job-stats table of a dry run."""
+    table = stdout.split("Job stats:", 1)[1].split("total", 1)[0]
+    return {m.group(1): int(m.group(2))
+            for m in re.finditer(r"^(\w+)\s+(\d+)\s*$", table, flags=re.MULTILINE)}
+
+
+def test_default_target_builds_everything(root, tmp_path):
     _copy_workflow(root, tmp_path)
     out = _snakemake("-n", cwd=tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "mesh_case" in out.stdout and "figure_03" in out.stdout
+    jobs = _job_counts(out.stdout)
+    # every mesh, all 21 runs, the three datasets, every figure, the claims, the two
+    # sensitivity variants of config.yaml and the report
+    assert jobs["mesh_case"] == 21 and jobs["mesh_rail"] == 1 and jobs["figure_03"] == 1
+    assert jobs["simulate"] == 21 and jobs["aggregate"] == 3 and jobs["claims"] == 1
+    assert jobs["figure_study"] == 5
+    for rule in ("figure_01", "figure_02", "figure_04", "figure_10", "figure_12", "report",
+                 "build_start"):
+        assert jobs[rule] == 1, rule
+    assert jobs["sensitivity_run"] == 2
+    assert "results/sensitivity/half_speed.nc" in out.stdout
+    assert "results/sensitivity/fine_rail.nc" in out.stdout
+    assert "report/reproduction.html" in out.stdout
+
+
+def test_sensitivity_reruns_one_case_with_its_overrides(root, tmp_path):
+    _copy_workflow(root, tmp_path)
+    out = _snakemake("-n", "-p", "sensitivity", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert ("run size_0.71mm_traction --set simulation.wheel_speed=10000.0 --no-progress --json "
+            "-o results/sensitivity/half_speed.nc") in out.stdout
+    assert "--set rail.fine_size=0.05" in out.stdout
+    # no variants: nothing to rerun, the report still builds
+    cfg = tmp_path / "config" / "config.yaml"
+    text = cfg.read_text()
+    start = text.index("sensitivity:")
+    cfg.write_text(text[:start] + "sensitivity: {case: null}\n\n" + text[text.index("cases:"):])
+    out = _snakemake("-n", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "sensitivity_run" not in _job_counts(out.stdout)
+
+
+@pytest.mark.parametrize(
+    "block,expect",
+    [
+        ("sensitivity: {case: size_9mm_traction, variants: {a: {wheel.travel: 5}}}",
+         "config error: sensitivity.case = 'size_9mm_traction': not a configured case"),
+        ("sensitivity: {case: size_0.71mm_traction, variants: {a: {wheel.nope: 5}}}",
+         "config error: sensitivity.variants.a:"),
+        ("sensitivity: {case: size_0.71mm_traction, variants: {a: {simulation.wheel_speed: -1}}}",
+         "config error: sensitivity.variants.a:"),
+    ],
+)
+def test_bad_sensitivity_block_stops_with_one_line(root, tmp_path, block, expect):
+    _copy_workflow(root, tmp_path)
+    cfg = tmp_path / "config" / "config.yaml"
+    text = cfg.read_text()
+    cfg.write_text(text[:text.index("sensitivity:")] + block + "\n\n" + text[text.index("cases:"):])
+    out = _snakemake("-n", cwd=tmp_path)
+    assert out.returncode != 0
+    assert expect in out.stdout + out.stderr, out.stdout + out.stderr
 
 
 def test_fig03_builds_from_clean_copy(root, tmp_path):
@@ -84,5 +144,8 @@ def test_report_dag_covers_every_stage_on_the_quick_config(root, tmp_path):
     _copy_workflow(root, tmp_path)
     out = _snakemake("-n", "report", "--configfile", "config/quick.yaml", cwd=tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
-    for rule in ("simulate", "aggregate", "claims", "figure_study", "report", "warm_numba"):
+    for rule in ("simulate", "aggregate", "claims", "figure_study", "report", "warm_numba",
+                 "sensitivity_run", "build_start"):
         assert rule in out.stdout, rule
+    assert "results/sensitivity/double_speed.nc" in out.stdout
+    assert "half_speed" not in out.stdout and "fine_rail" not in out.stdout

@@ -1,0 +1,104 @@
+"""The quick profile end to end: `snakemake --cores 2 --configfile config/quick.yaml` builds
+every mesh, run, dataset, figure, the claims, the sensitivity variant and the report from a
+clean copy of the workflow, in a few minutes (config/quick.yaml says what is shortened)."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+import yaml
+
+#: Figures the quick cases give input to (no shape study: no Figs. 7, 8).
+QUICK_FIGURES = ("fig01", "fig02", "fig03", "fig04", "fig05", "fig06", "fig10", "fig11", "fig12")
+#: Seconds the build may take before the test gives up (CI runs the whole suite in 15 min).
+BUILD_TIMEOUT_S = 720
+
+
+@pytest.fixture(scope="module")
+def quick_build(root, tmp_path_factory):
+    dest = tmp_path_factory.mktemp("quick")
+    for name in ("Snakefile", "workflow", "config", "report"):
+        src = root / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=shutil.ignore_patterns("reproduction.*"))
+        else:
+            shutil.copy(src, dest / name)
+    # two parallel runs on two cores: one numba thread each
+    env = {**os.environ, "NUMBA_NUM_THREADS": os.environ.get("NUMBA_NUM_THREADS", "1")}
+    t0 = time.perf_counter()
+    out = subprocess.run(
+        [sys.executable, "-m", "snakemake", "--cores", "2", "--configfile", "config/quick.yaml"],
+        cwd=dest, capture_output=True, text=True, timeout=BUILD_TIMEOUT_S, env=env,
+    )
+    elapsed = time.perf_counter() - t0
+    print(f"quick profile build: {elapsed:.0f} s")
+    logs = ""
+    if out.returncode != 0:
+        for log in sorted((dest / "logs").rglob("*.log")):
+            logs += f"\n--- {log.relative_to(dest)}\n" + log.read_text()[-2000:]
+    assert out.returncode == 0, out.stdout[-5000:] + out.stderr[-5000:] + logs
+    config = yaml.safe_load((dest / "config" / "quick.yaml").read_text())
+    return dest, config, elapsed
+
+
+def test_quick_profile_builds_every_figure(quick_build):
+    dest, _, _ = quick_build
+    figures = dest / "results" / "figures"
+    for fig in QUICK_FIGURES:
+        png, pdf = figures / f"{fig}.png", figures / f"{fig}.pdf"
+        assert png.stat().st_size > 10_000, fig
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", fig
+        assert pdf.read_bytes()[:5] == b"%PDF-", fig
+    assert not (figures / "fig07.png").exists() and not (figures / "fig08.png").exists()
+
+
+def test_quick_profile_datasets_have_the_expected_shape(quick_build):
+    dest, config, _ = quick_build
+    travel = config["wheel"]["travel"]
+    expected = {"size": {"size_0.71mm_traction", "size_0.71mm_braking"},
+                "number": {"number_case2_braking"}}
+    assert {p.stem for p in (dest / "results" / "datasets").glob("*.nc")} == set(expected)
+    for study, cases in expected.items():
+        with xr.open_dataset(dest / "results" / "datasets" / f"{study}.nc") as ds:
+            assert dict(ds.sizes)["case"] == len(cases)
+            assert dict(ds.sizes)["wheel_displacement"] == int(travel / 0.5) + 1
+            assert set(map(str, ds["case"].values)) == cases
+            assert ds.attrs["study"] == study and ds.attrs["travel_mm"] == travel
+            assert ds["mu"].dims == ("case", "wheel_displacement")
+            assert (ds["complete"].values == 1).all()
+            assert np.isfinite(ds["mu"].values).all()
+            assert (ds["n_fragments_total"].values >= 1).all()
+            assert (ds["wall_time_s"].values > 0).all()
+    for case in set().union(*expected.values()):
+        assert (dest / "results" / "runs" / f"{case}.nc").stat().st_size > 0
+
+
+def test_quick_profile_writes_claims_and_report(quick_build):
+    dest, config, _ = quick_build
+    claims = json.loads((dest / "results" / "claims.json").read_text())
+    assert [c["id"] for c in claims] == list(range(1, 10))
+    assert {c["verdict"] for c in claims} <= {"reproduced", "partly", "not reproduced",
+                                               "not evaluated"}
+    md = (dest / "report" / "reproduction.md").read_text()
+    html = (dest / "report" / "reproduction.html").read_text()
+    assert "of 9 claims," in md and "<table>" in html
+    for fig in QUICK_FIGURES:
+        assert f"![{fig}](../results/figures/{fig}.png)" in md
+    # the sensitivity variant against the base run, and every run's wall time
+    assert (dest / "results" / "sensitivity" / "double_speed.nc").is_file()
+    section = md.split("## Sensitivity", 1)[1].split("\n## ", 1)[0]
+    assert "`simulation.wheel_speed` = 40000.0" in section and "| base |" in section
+    times = md.split("## Run times", 1)[1].split("\n## ", 1)[0]
+    for case in ("size_0.71mm_traction", "size_0.71mm_braking", "number_case2_braking"):
+        assert f"| {case} |" in times
+    assert "| sensitivity: double_speed |" in times
+    assert "Whole build, from its start stamp to this report:" in times
+    assert "n/a" not in times.split("Whole build", 1)[1]
+    # the start stamp is temporary: removed once the report has it
+    assert not (dest / "results" / "build_start.json").exists()
