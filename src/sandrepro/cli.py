@@ -290,6 +290,10 @@ def cmd_run(args) -> int:
     except wheel_rail.RunInterrupted as exc:
         print(f"sandrepro: {exc}", file=sys.stderr)
         return 128 + int(flag.signal or signal.SIGINT)
+    except KeyboardInterrupt:  # a second Ctrl-C: stop now, keep the last checkpoint
+        where = f"; the last checkpoint {ck} stays" if ck is not None and ck.exists() else ""
+        print(f"sandrepro: interrupted{where}", file=sys.stderr)
+        return 128 + signal.SIGINT
     except wheel_rail.RunFailure as exc:
         if args.debug:
             raise
