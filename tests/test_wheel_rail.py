@@ -104,3 +104,28 @@ def test_crushed_particle_breaks_and_no_fragment_passes_through():
     failed = [c for c in r["checks"] if not c["passed"]]
     assert not failed, failed
     assert r["final_fragments"] > 10
+
+
+def test_fragment_count_is_one_per_particle_until_elements_go_then_one_per_triangle():
+    """Fragments are groups of triangles joined by intact cohesive elements."""
+    coarse = dict(COARSE, **{"rail.x_max": 80.0, "particles.start": 50.0})
+    cfg = _config(coarse)
+    for case, particles in (("size_0.71mm_traction", 1), ("number_case2_braking", 4)):
+        setup = wr.build(cfg, case)
+        n_tri = setup.particle_triangles.shape[0]
+        assert wr.fragments(setup)[0] == particles
+        alive = setup.cd.coh_alive  # every cohesive element deleted: one per triangle
+        alive[:] = False
+        n, labels = wr.fragments(setup)
+        assert n == n_tri and np.array_equal(np.sort(labels), np.arange(n_tri))
+    # a single particle cut along a line splits into exactly two fragments
+    setup = wr.build(cfg, "size_0.71mm_traction")
+    sv = setup.solver
+    tri = setup.particle_triangles
+    cx = sv.model.nodes[tri].mean(axis=1)[:, 0]
+    pairs = np.asarray(sv.model.cohesive_triangles) - setup.n_rail_triangles
+    side = cx > np.median(cx)
+    cut_model = side[pairs[:, 0]] != side[pairs[:, 1]]
+    setup.cd.coh_alive[:] = ~cut_model[sv.coh_order]
+    n, labels = wr.fragments(setup)
+    assert n == 2 and len(set(labels[side])) == 1 and len(set(labels[~side])) == 1

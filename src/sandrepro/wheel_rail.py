@@ -457,6 +457,9 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     mass = probe.mass
     sel = np.flatnonzero(k_max > 0)
     dt_contact = float(np.min(2.0 * np.sqrt(mass[sel] / k_max[sel]))) if sel.size else np.inf
+    # a damped spring is stable for dt <= (2 / omega) (sqrt(1 + zeta^2) - zeta)
+    zeta = float(sim.get("contact_damping", 0.0))
+    dt_contact *= math.sqrt(1.0 + zeta * zeta) - zeta
     dt = safety / math.sqrt(probe.dt_stable ** -2 + dt_contact ** -2)
     solver = ex.Solver(model, safety=safety, dt=dt, mass_scaling_dt=target)
     m0 = float(base_mass.sum())
@@ -611,13 +614,55 @@ def fit_hertz_profile(xs: np.ndarray, p: np.ndarray, centre: float) -> tuple[flo
     return float(best[1]), float(best[2])
 
 
+@numba.njit(cache=True)
+def triangle_fragments(n_triangles, cohesive_triangles, alive):
+    """Fragment label of each triangle: groups joined by intact cohesive elements.
+
+    ``cohesive_triangles`` (k, 2) holds the two triangles (0-based among the
+    ``n_triangles``) each cohesive element joins, ``alive`` (k,) whether it is
+    intact. Returns labels 0..n_fragments-1 in order of first appearance.
+    """
+    parent = np.arange(n_triangles)
+    for e in range(cohesive_triangles.shape[0]):
+        if alive[e]:
+            a = cohesive_triangles[e, 0]
+            b = cohesive_triangles[e, 1]
+            while parent[a] != a:
+                parent[a] = parent[parent[a]]
+                a = parent[a]
+            while parent[b] != b:
+                parent[b] = parent[parent[b]]
+                b = parent[b]
+            if a != b:
+                parent[max(a, b)] = min(a, b)
+    labels = np.full(n_triangles, -1, np.int64)
+    root_label = np.full(n_triangles, -1, np.int64)
+    n = 0
+    for t in range(n_triangles):
+        r = t
+        while parent[r] != r:
+            r = parent[r]
+        if root_label[r] < 0:
+            root_label[r] = n
+            n += 1
+        labels[t] = root_label[r]
+    return labels
+
+
 def fragments(setup: WheelRailSetup) -> tuple[int, np.ndarray]:
-    """Number of fragments and the fragment label of each particle triangle."""
-    if setup.particle_triangles.shape[0] == 0:
+    """Number of fragments and the fragment label of each particle triangle.
+
+    A fragment is a group of triangles still joined by intact cohesive elements (so a
+    multi-particle case starts with one fragment per particle).
+    """
+    n_tri = setup.particle_triangles.shape[0]
+    if n_tri == 0:
         return 0, np.zeros(0, np.int64)
-    g = setup.cd.node_group[setup.particle_triangles[:, 0]]
-    labels, inverse = np.unique(g, return_inverse=True)
-    return int(labels.size), inverse.astype(np.int64)
+    sv = setup.solver
+    pairs = np.asarray(sv.model.cohesive_triangles, np.int64) - setup.n_rail_triangles
+    alive = sv.cohesive_in_model_order(setup.cd.coh_alive.copy())
+    labels = triangle_fragments(n_tri, pairs, alive)
+    return int(labels.max()) + 1, labels
 
 
 def initial_wheel_state(setup: WheelRailSetup) -> np.ndarray:
