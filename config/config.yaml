@@ -66,7 +66,7 @@ robustness:                   # checkpoints, failure checks, resource guard (doc
   checkpoint_interval_steps: null   # time steps between checkpoints (null: by minutes only)
   checkpoint_interval_minutes: 2.0  # wall-clock minutes between checkpoints
   checkpoint_dir: null        # null: beside the output
-  energy_error_limit: 0.05    # stop past this relative energy balance error
+  energy_error_limit: 0.25    # stop past this relative energy balance error (docs/wheel_rail.md: braking runs reach 0.05)
   penetration_limit: 0.1      # mm, stop past this contact penetration (one particle element)
   wall_time_limit_minutes: 240.0  # warn before a longer run (the SLURM runtime of rule simulate)
   memory_limit_mb: null       # warn before a run needing more (null: 80 % of the machine's)

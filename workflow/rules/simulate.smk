@@ -1,11 +1,15 @@
 # Simulation: one explicit wheel-rail run per case (sandrepro run), netCDF per docs/run_output.md.
 
 
+# Analysis-only blocks stay out of the runs' config, so editing them reruns no simulation.
+RUN_CONFIG_EXCLUDES = ("sensitivity",)
+
+
 rule effective_config:
     output:
         "results/config.yaml",
     params:
-        config=lambda wc: dict(config),
+        config=lambda wc: {k: v for k, v in config.items() if k not in RUN_CONFIG_EXCLUDES},
     log:
         "logs/simulate/effective_config.log",
     message:

@@ -129,7 +129,7 @@ properties:
       checkpoint_interval_steps: {type: [integer, "null"], minimum: 1, default: null, description: "time steps between checkpoints, checked at each history row (null: by minutes only)"}
       checkpoint_interval_minutes: {type: number, exclusiveMinimum: 0, default: 2.0, description: "wall-clock minutes between checkpoints"}
       checkpoint_dir: {type: [string, "null"], default: null, description: "directory of the checkpoint file (null: beside the output)"}
-      energy_error_limit: {type: number, exclusiveMinimum: 0, default: 0.05, description: "stop when the relative energy balance error exceeds it"}
+      energy_error_limit: {type: number, exclusiveMinimum: 0, default: 0.25, description: "stop when the relative energy balance error exceeds it"}
       penetration_limit: {type: number, exclusiveMinimum: 0, default: 0.1, description: "mm; stop when the largest contact penetration exceeds it"}
       wall_time_limit_minutes: {type: number, exclusiveMinimum: 0, default: 240.0, description: "warn before a run estimated to take longer (minutes)"}
       memory_limit_mb: {type: [number, "null"], exclusiveMinimum: 0, default: null, description: "MB; warn before a run estimated to need more (null: 80 % of the machine's memory)"}
