@@ -54,6 +54,10 @@ HISTORY_VARIABLES: dict[str, tuple[str, str]] = {
     "energy_balance_error": ("1", "relative energy balance error"),
     "kinetic_to_internal": ("1", "kinetic over internal energy of particle and rail"),
     "max_penetration": ("mm", "largest contact penetration so far"),
+    "max_penetration_wheel": ("mm", "largest penetration into the wheel so far"),
+    "max_penetration_rail": ("mm", "largest particle-rail penetration so far"),
+    "max_penetration_fragment": ("mm", "largest fragment-fragment penetration so far"),
+    "E_kinetic_particle": ("mJ", "kinetic energy of the particle"),
 }
 
 #: Derived here, not in the run file: the paper's normalisation (section 3.2, "divided by the

@@ -106,6 +106,13 @@ def _max(ds, var: str, i: int, absolute: bool = False) -> float:
     return float(np.nanmax(v)) if np.isfinite(v).any() else float("nan")
 
 
+def _median(ds, var: str, i: int) -> float:
+    if var not in ds:
+        return float("nan")
+    v = np.asarray(ds[var].values[i], dtype=float)
+    return float(np.nanmedian(v)) if np.isfinite(v).any() else float("nan")
+
+
 def _last(ds, var: str, i: int) -> float:
     if var not in ds:
         return float("nan")
@@ -115,7 +122,8 @@ def _last(ds, var: str, i: int) -> float:
 
 
 def diagnostics_rows(datasets: Mapping) -> list[tuple]:
-    """Per case: study, case, max |energy error|, max KE/IE, max penetration (mm),
+    """Per case: study, case, max |energy error|, max and median KE/IE, max penetration
+    into the wheel, particle-rail and fragment-fragment (mm),
     travel reached (mm), final fragments, final deleted share, wall time (s)."""
     rows = []
     for study in sorted(datasets):
@@ -127,7 +135,10 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
                 study, name,
                 _g(_max(ds, "energy_balance_error", i, absolute=True)),
                 _g(_max(ds, "kinetic_to_internal", i)),
-                _g(_max(ds, "max_penetration", i)),
+                _g(_median(ds, "kinetic_to_internal", i)),
+                _g(_max(ds, "max_penetration_wheel", i)),
+                _g(_max(ds, "max_penetration_rail", i)),
+                _g(_max(ds, "max_penetration_fragment", i)),
                 _g(float(ds["reached_mm"].values[i]) if "reached_mm" in ds else float("nan"), 4),
                 _g(float(ds["n_fragments_total"].values[i])
                    if "n_fragments_total" in ds else float("nan"), 4),
@@ -142,7 +153,8 @@ def diagnostics_table(datasets: Mapping) -> str:
     if not rows:
         return "No run datasets."
     return md_table(["study", "case", "max energy error (-)", "max KE/IE (-)",
-                     "max penetration (mm)", "travel reached (mm)", "fragments (end)",
+                     "median KE/IE (-)", "max penetration wheel (mm)", "rail (mm)",
+                     "fragment (mm)", "travel reached (mm)", "fragments (end)",
                      "deleted share (end)", "wall time (s)"], rows)
 
 
