@@ -490,9 +490,9 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     # node-to-segment penalty: the cohesive normal stiffness (N/mm^3), so a face's
     # normal compression carries on unchanged when its cohesive element is deleted
     coef_seg = np.full(n, float(config["cohesive"]["k_n"]) * float(sim["segment_penalty_factor"]))
-    # a particle node on the rail gets the wheel's pressure penalty (and the rail
-    # ranks first among its candidates): the fragments there carry the Hertz pressure (~3 GPa), which
-    # the fragment penalty k_n would let sink half an element deep
+    # a particle node on the rail gets the wheel's pressure penalty (and the rail ranks
+    # first among its candidates): the fragments there carry the Hertz pressure (~3 GPa),
+    # which the fragment penalty k_n would let sink half an element deep
     k_class = np.ones((2, 2))
     k_class[ct.CLASS_PARTICLE, ct.CLASS_RAIL] = float(coef[-1]) / float(coef_seg[-1])
     cd = ContactData(

@@ -29,11 +29,10 @@ def mesh_params():
 
 
 def all_targets():
-    """Default targets: every mesh and the figures that need no run.
+    """Targets that need no run: every mesh and Figs. 1-3.
 
-    The runs, datasets, the run-based figures and the report are built by
-    ``snakemake --cores 2 report`` (or a figure name) until crushing is stable
-    (README, Status).
+    Rule ``all`` adds the runs, datasets, the run-based figures, the sensitivity runs
+    and the report (``analysis_targets``, ``sensitivity_targets``).
     """
     return [
         expand("results/figures/{fig}.{ext}", fig=("fig01", "fig02", "fig03"),
