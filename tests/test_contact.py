@@ -17,7 +17,8 @@ ON, MU = C.default_class_tables(0.5)
 
 
 # ----------------------------------------------------------------------- helpers
-def wheel_call(x, v, nodes, centre, radius, wv, omega, k, kt, mu, slip, dt):
+def wheel_call(x, v, nodes, centre, radius, wv, omega, k, kt, mu, slip, dt, mass=None,
+               damping=0.0):
     n = x.shape[0]
     force = np.zeros((n, 2))
     wf = np.zeros(3)
@@ -36,8 +37,8 @@ def wheel_call(x, v, nodes, centre, radius, wv, omega, k, kt, mu, slip, dt):
         float(dt),
         force,
         wf,
-        np.ones(x.shape[0]),
-        0.0,
+        np.ones(x.shape[0]) if mass is None else mass,
+        float(damping),
     )
     wheel_call.energies = energies
     return force, wf, pen, n_act
@@ -942,3 +943,63 @@ def test_contact_damping_gives_the_damped_oscillator_restitution_and_books_its_e
     assert v1 < v0 * math.exp(-0.5 * math.pi * zeta)  # it does damp
     e_lost = 0.5 * m * 2 * (v0 ** 2 - v1 ** 2)  # two block nodes
     assert dissipated == pytest.approx(e_lost, rel=0.02)
+
+
+@pytest.mark.parametrize("factor", [20.0, 0.05])
+def test_a_stiffness_change_in_contact_creates_no_energy(factor):
+    """A node in contact whose pair stiffness changes (here the class factor, as when it
+    switches between a fragment face and the rail): stiffer keeps the normal force, softer
+    keeps the penetration; the stored energy lost is booked as dissipated, none is created."""
+    delta, k = 0.001, 1.0e5
+    x, seg, cls = block_on_rail(-delta)
+    s = Scene(x, seg, cls, k=k, kt=k, capture=0.02)
+    s.build()
+    f0, _, n0 = s.forces()
+    e_pen0, e_stick0, _ = s.energies
+    s.slip[2:] = [[3.0, 0.0], [3.0, 0.0]]  # a stored stick force of 3 N per node
+    e_stick0 = 2 * 0.5 * 9.0 / k
+    s.k_class = np.array([[1.0, 1.0], [factor, 1.0]])
+    f1, _, n1 = s.forces()
+    e_pen1, e_stick1, d1 = s.energies
+    assert n0 == n1 == 2
+    if factor > 1:
+        np.testing.assert_allclose(f1[2:, 1], f0[2:, 1], rtol=1e-12)  # the force carries on
+    else:
+        np.testing.assert_allclose(f1[2:, 1], factor * f0[2:, 1], rtol=1e-12)
+    assert e_pen1 + e_stick1 + d1 == pytest.approx(e_pen0 + e_stick0, rel=1e-9)
+    assert d1 > 0
+
+
+
+def no_tension_rebound(k, m, v0, zeta, dt):
+    """Rebound speed of a mass hitting a spring-dashpot that may not pull (fine integration)."""
+    y, vy, h = 0.0, -v0, dt / 50
+    while True:
+        f = max(-k * y - 2 * zeta * math.sqrt(k * m) * vy, 0.0) if y < 0 else 0.0
+        vy += h * f / m
+        y += h * vy
+        if y >= 0 and vy > 0:
+            return vy
+
+
+def test_wheel_contact_damping_gives_the_same_restitution_and_books_its_energy():
+    """A node thrown up against the wheel (at rest) rebounds like the no-tension
+    spring-dashpot; the energy it loses is the booked dissipation."""
+    k, m, v0, zeta = 1.0e5, 1.0e-9, 1.0e3, 0.2
+    omega = math.sqrt(k / m)
+    dt = 0.005 * 2 / omega
+    radius, centre = 500.0, np.array([0.0, 500.0 + 2e-4])
+    x = np.array([[0.0, 0.0]])
+    v = np.array([[0.0, v0]])
+    slip = np.zeros((1, 2))
+    dissipated = 0.0
+    for _ in range(3000):
+        f, wf, pen, n_act = wheel_call(x, v, [0], centre, radius, [0.0, 0.0], 0.0,
+                                       np.array([k]), np.array([k]), np.array([0.0]), slip, dt,
+                                       mass=np.array([m]), damping=zeta)
+        dissipated += wheel_call.energies[2]
+        v += dt * f / m
+        x += dt * v
+    v1 = -v[0, 1]
+    assert v1 == pytest.approx(no_tension_rebound(k, m, v0, zeta, dt), rel=0.01)
+    assert dissipated == pytest.approx(0.5 * m * (v0 ** 2 - v1 ** 2), rel=0.02)

@@ -887,9 +887,9 @@ def segment_contact_forces(
         Factor on ``k_node`` and ``kt_node`` for each ``[node_class, seg_class]``
         (a stiffer penalty against the rail than between fragments). ``k_scale``
         (the hand-over softening of freshly deleted faces) applies only to pairs of
-        one class. It also ranks the candidates: a slave takes the nearest one of
-        the highest factor (a fragment node wedged between another fragment and the
-        rail holds on to the rail, the contact whose loss lets it sink through).
+        one class. Rail segments rank first among a slave's candidates (a fragment
+        node wedged between another fragment and the rail holds on to the rail, the
+        contact whose loss lets it sink through), then the nearest is taken.
     k_node, kt_node : (n_nodes,) float64
         Normal penalty and tangential stick stiffness of each slave node, N/mm.
     capture : float
@@ -1007,7 +1007,7 @@ def segment_contact_forces(
         nci = node_class[i]
         for q in range(pair_ptr[k], pair_ptr[k + 1]):
             s = pair_seg[q]
-            rank = k_class[nci, seg_class[s]]
+            rank = 1.0 if seg_class[s] == CLASS_RAIL else 0.0
             dx = px - seg_geom[s, 0]
             dy = py - seg_geom[s, 1]
             tx = seg_geom[s, 2]
@@ -1070,14 +1070,33 @@ def segment_contact_forces(
             if jump > PICKUP_ALLOWANCE * capture:
                 off += jump
             off = min(max(off, 0.0), pen)
-        pen_off[i, 0] = off
-        pen_off[i, 1] = pen
         pen_e = pen - off
         # class-pair factor; the hand-over softening concerns faces of one body class
         scale = k_class[node_class[i], seg_class[s]]
         if node_class[i] == seg_class[s]:
             scale *= k_scale[i]
         kn_i = k_node[i] * scale
+        kt_i = kt_node[i] * scale
+        # A stiffness change in contact (a switch between rail and fragment faces, a new
+        # tributary length or hand-over scale) must not create energy: stiffer keeps the
+        # forces (normal through the offset, tangential as stored), softer keeps the elastic
+        # penetration and slip; the stored energy this loses is booked as dissipated.
+        k_old = kt_used[i]
+        if last > -1.0 and k_old > 0.0 and kt_i > 0.0 and kt_i != k_old:
+            ratio = kt_i / k_old
+            e_n = 0.5 * (kn_i / ratio) * pen_e * pen_e
+            s2 = slip[i, 0] * slip[i, 0] + slip[i, 1] * slip[i, 1]
+            e_t = 0.5 * s2 / k_old
+            if ratio > 1.0:
+                pen_e = pen_e / ratio
+                off = pen - pen_e
+                d_fric += (e_n + e_t) * (1.0 - 1.0 / ratio)
+            else:
+                slip[i, 0] *= ratio
+                slip[i, 1] *= ratio
+                d_fric += (e_n + e_t) * (1.0 - ratio)
+        pen_off[i, 0] = off
+        pen_off[i, 1] = pen
         fn = kn_i * pen_e
         wx = v[i, 0] - na * v[a, 0] - nb * v[b, 0]
         wy = v[i, 1] - na * v[a, 1] - nb * v[b, 1]
@@ -1092,10 +1111,10 @@ def segment_contact_forces(
             ex,
             ey,
             wt * dt,
-            kt_node[i] * scale,
+            kt_i,
             mu_matrix[node_class[i], seg_class[s]] * fn,
         )
-        kt_used[i] = kt_node[i] * scale
+        kt_used[i] = kt_i
         e_pen += 0.5 * fn * pen_e
         e_stick += es
         d_fric += df

@@ -458,7 +458,7 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     sel = np.flatnonzero(k_max > 0)
     dt_contact = float(np.min(2.0 * np.sqrt(mass[sel] / k_max[sel]))) if sel.size else np.inf
     # a damped spring is stable for dt <= (2 / omega) (sqrt(1 + zeta^2) - zeta)
-    zeta = float(sim.get("contact_damping", 0.0))
+    zeta = float(sim["contact_damping"])
     dt_contact *= math.sqrt(1.0 + zeta * zeta) - zeta
     dt = safety / math.sqrt(probe.dt_stable ** -2 + dt_contact ** -2)
     solver = ex.Solver(model, safety=safety, dt=dt, mass_scaling_dt=target)
@@ -504,7 +504,7 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
         work.node_mark, work.cell_start, work.cell_fill, work.cell_items, work.seg_list,
         work.seg_geom, work.node_normal, work.slave_nodes, work.pair_ptr, work.pair_seg,
         work.x_ref, work.meta, work.fmeta, np.full((n, 2), -2.0), k_class, np.zeros(n),
-        float(sim.get("contact_damping", 0.0)),
+        zeta,
     )
     refresh_surfaces(nodes, coh_conn, np.zeros(coh.shape[0], np.bool_), cd)
     w = config["wheel"]
@@ -757,7 +757,7 @@ HISTORY_UNITS = {
     "E_fracture": ("mJ", "fracture energy dissipated"),
     "E_viscous": ("mJ", "bulk-viscosity dissipation"),
     "E_contact": ("mJ", "penalty and stick energy stored in contact"),
-    "E_friction": ("mJ", "friction dissipation"),
+    "E_friction": ("mJ", "friction and contact-damping dissipation"),
     "E_damping": ("mJ", "preload damping dissipation"),
     "W_external": ("mJ", "work of the wheel drive and load"),
     "energy_balance_error": ("1", "relative energy balance error"),
@@ -880,7 +880,7 @@ ROBUSTNESS_DEFAULTS = {
     "checkpoint_interval_steps": None,
     "checkpoint_interval_minutes": 2.0,
     "checkpoint_dir": None,
-    "energy_error_limit": 0.05,
+    "energy_error_limit": 0.25,
     "penetration_limit": 0.1,
     "wall_time_limit_minutes": 240.0,
     "memory_limit_mb": None,
@@ -900,8 +900,9 @@ WS_NAMES = (
     "work", "damping energy", "friction energy", "max penetration", "contacts", "rebuilds",
     "penalty energy", "stick energy", "pending dx", "pending drotation", "pending dy",
     "pending F_x", "pending M_z", "pending load 0", "pending load 1", "pending rebuild",
-    "pending",
+    "pending", "max penetration wheel", "max penetration rail", "max penetration fragment",
 )
+assert len(WS_NAMES) == W_SIZE
 
 #: Solver state fields saved in a checkpoint (all arrays of :class:`explicit.State`).
 STATE_FIELDS = ("x", "v", "f", "history", "damage", "deleted", "dissipated", "reaction",

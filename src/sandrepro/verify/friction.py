@@ -128,7 +128,7 @@ def sliding_friction(mu: float = 0.5, reference_mu: float | None = None,
         ``penalty * l_trib``; the wheel-rail model's default is the cohesive ``k_n``);
         the stick stiffness equals it.
     capture, skin, ext_tol : mm, contact capture depth, Verlet skin and extent tolerance
-        (the wheel-rail model's defaults).
+        (the wheel-rail model's skin; its capture is 0.05 mm, for crushed fragments).
     load_time, hold_time : s, smooth-step load ramp, then hold before the drag.
     damping : 1/s, mass-proportional damping of the velocity relative to steady sliding
         (block nodes: minus the carriage's x velocity; rail nodes: their velocity), on
