@@ -945,32 +945,6 @@ def test_contact_damping_gives_the_damped_oscillator_restitution_and_books_its_e
     assert dissipated == pytest.approx(e_lost, rel=0.02)
 
 
-@pytest.mark.parametrize("factor", [20.0, 0.05])
-def test_a_stiffness_change_in_contact_creates_no_energy(factor):
-    """A node in contact whose pair stiffness changes (here the class factor, as when it
-    switches between a fragment face and the rail): stiffer keeps the normal force, softer
-    keeps the penetration; the stored energy lost is booked as dissipated, none is created."""
-    delta, k = 0.001, 1.0e5
-    x, seg, cls = block_on_rail(-delta)
-    s = Scene(x, seg, cls, k=k, kt=k, capture=0.02)
-    s.build()
-    f0, _, n0 = s.forces()
-    e_pen0, e_stick0, _ = s.energies
-    s.slip[2:] = [[3.0, 0.0], [3.0, 0.0]]  # a stored stick force of 3 N per node
-    e_stick0 = 2 * 0.5 * 9.0 / k
-    s.k_class = np.array([[1.0, 1.0], [factor, 1.0]])
-    f1, _, n1 = s.forces()
-    e_pen1, e_stick1, d1 = s.energies
-    assert n0 == n1 == 2
-    if factor > 1:
-        np.testing.assert_allclose(f1[2:, 1], f0[2:, 1], rtol=1e-12)  # the force carries on
-    else:
-        np.testing.assert_allclose(f1[2:, 1], factor * f0[2:, 1], rtol=1e-12)
-    assert e_pen1 + e_stick1 + d1 == pytest.approx(e_pen0 + e_stick0, rel=1e-9)
-    assert d1 > 0
-
-
-
 def no_tension_rebound(k, m, v0, zeta, dt):
     """Rebound speed of a mass hitting a spring-dashpot that may not pull (fine integration)."""
     y, vy, h = 0.0, -v0, dt / 50

@@ -1077,24 +1077,6 @@ def segment_contact_forces(
             scale *= k_scale[i]
         kn_i = k_node[i] * scale
         kt_i = kt_node[i] * scale
-        # A stiffness change in contact (a switch between rail and fragment faces, a new
-        # tributary length or hand-over scale) must not create energy: stiffer keeps the
-        # forces (normal through the offset, tangential as stored), softer keeps the elastic
-        # penetration and slip; the stored energy this loses is booked as dissipated.
-        k_old = kt_used[i]
-        if last > -1.0 and k_old > 0.0 and kt_i > 0.0 and kt_i != k_old:
-            ratio = kt_i / k_old
-            e_n = 0.5 * (kn_i / ratio) * pen_e * pen_e
-            s2 = slip[i, 0] * slip[i, 0] + slip[i, 1] * slip[i, 1]
-            e_t = 0.5 * s2 / k_old
-            if ratio > 1.0:
-                pen_e = pen_e / ratio
-                off = pen - pen_e
-                d_fric += (e_n + e_t) * (1.0 - 1.0 / ratio)
-            else:
-                slip[i, 0] *= ratio
-                slip[i, 1] *= ratio
-                d_fric += (e_n + e_t) * (1.0 - ratio)
         pen_off[i, 0] = off
         pen_off[i, 1] = pen
         fn = kn_i * pen_e

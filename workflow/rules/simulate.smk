@@ -52,6 +52,15 @@ rule simulate:
         "logs/simulate/{case}.log",
     message:
         "Running case {wildcards.case} (wheel over particle, explicit dynamics)"
+    params:
+        failed=lambda wc: f"results/runs/{wc.case}.failed.nc",
+    # A run the failure checks stop (exit status 3: NaN, energy balance, inverted triangle,
+    # penetration) keeps its history up to the failure as the run file, with the reason in
+    # its `failure` attribute: the datasets mark it incomplete and the report shows how far
+    # it got and why, instead of the whole build stopping on one case.
     shell:
         "sandrepro --config {input.config} run {wildcards.case} --no-progress --json "
-        "--mesh {input.mesh} -o {output.run} > {log} 2>&1"
+        "--mesh {input.mesh} -o {output.run} > {log} 2>&1 "
+        "|| {{ rc=$?; if [ $rc -eq 3 ] && [ -f {params.failed} ]; then "
+        "mv {params.failed} {output.run}; echo 'kept the history up to the failure' >> {log}; "
+        "else exit $rc; fi; }}"
