@@ -73,6 +73,7 @@ rule sensitivity_run:
         ),
     wildcard_constraints:
         variant="|".join(SENSITIVITY_VARIANTS) or "NONE",
+    threads: 1
     resources:
         runtime=480,
     log:
@@ -81,8 +82,8 @@ rule sensitivity_run:
         "Rerunning case {params.case} for the sensitivity variant {wildcards.variant}: "
         "{params.sets}"
     shell:
-        "sandrepro --config {input.config} run {params.case} {params.sets} --no-progress --json "
-        "-o {output.run} > {log} 2>&1"
+        "NUMBA_NUM_THREADS={threads} sandrepro --config {input.config} run {params.case} "
+        "{params.sets} --no-progress --json -o {output.run} > {log} 2>&1"
 
 
 rule sensitivity:

@@ -27,8 +27,10 @@ rule warm_numba:
         "logs/simulate/warm_numba.log",
     message:
         "Compiling the numba kernels once, before parallel runs use the cache"
+    threads: 1
     shell:
-        "sandrepro --config {input.config} run {CASES[0]} --set travel=0.01 "
+        "NUMBA_NUM_THREADS={threads} sandrepro --config {input.config} run {CASES[0]} "
+        "--set travel=0.01 "
         "--set simulation.preload_time=1e-7 --set simulation.load_ramp_time=0 --no-progress "
         "--set robustness.checkpoint=false --set robustness.energy_error_limit=1e6 "
         "-o results/.numba_warm.nc > {log} 2>&1 && rm -f results/.numba_warm.nc"
@@ -46,6 +48,9 @@ rule simulate:
         warm="results/.numba_warm",
     output:
         run="results/runs/{case}.nc",
+    # one numba thread per run: jobs in parallel use the cores better than threads do, and
+    # more threads than cores made a run 20x slower (2 jobs x 2 threads on 2 cores)
+    threads: 1
     resources:
         runtime=240,
     log:
@@ -59,8 +64,8 @@ rule simulate:
     # its `failure` attribute: the datasets mark it incomplete and the report shows how far
     # it got and why, instead of the whole build stopping on one case.
     shell:
-        "sandrepro --config {input.config} run {wildcards.case} --no-progress --json "
-        "--mesh {input.mesh} -o {output.run} > {log} 2>&1 "
+        "NUMBA_NUM_THREADS={threads} sandrepro --config {input.config} run {wildcards.case} "
+        "--no-progress --json --mesh {input.mesh} -o {output.run} > {log} 2>&1 "
         "|| {{ rc=$?; if [ $rc -eq 3 ] && [ -f {params.failed} ]; then "
         "mv {params.failed} {output.run}; echo 'kept the history up to the failure' >> {log}; "
         "else exit $rc; fi; }}"
