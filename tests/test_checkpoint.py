@@ -173,10 +173,18 @@ def test_interrupted_in_process_run_resumes_bit_identically(tiny, reference):
         rows["n"] += 1
         return rows["n"] == stop_at
 
-    with pytest.raises(wr.RunInterrupted, match="interrupted at step"):
-        wr.run(wr.build(config, CASE), progress=False, checkpoint=ck, stop_requested=stop)
-    stopped_at = ckpt.load(ck)[0]["step"]
-    res = wr.run(wr.build(config, CASE), progress=False, checkpoint=ck)
+    import numba
+
+    # the reference ran with one numba thread (robustness_helpers.env): so must this one
+    saved = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        with pytest.raises(wr.RunInterrupted, match="interrupted at step"):
+            wr.run(wr.build(config, CASE), progress=False, checkpoint=ck, stop_requested=stop)
+        stopped_at = ckpt.load(ck)[0]["step"]
+        res = wr.run(wr.build(config, CASE), progress=False, checkpoint=ck)
+    finally:
+        numba.set_num_threads(saved)
     assert res.resumed_from_step == stopped_at
     wr.finish_checkpoint(res)
     write_netcdf(res.dataset, tiny / "inproc.nc")
