@@ -41,7 +41,7 @@ SOLVER_MODULES = (
     "wheel_rail.py", "mesh.py", "cohesive_insertion.py", "case_meshes.py",
 )
 #: Config blocks that do not change the results (left out of the config hash).
-NEUTRAL_BLOCKS = ("robustness",)
+NEUTRAL_BLOCKS = ("robustness", "sensitivity")
 
 
 class CheckpointError(ValueError):

@@ -1,7 +1,8 @@
 # Simulation: one explicit wheel-rail run per case (sandrepro run), netCDF per docs/run_output.md.
 
 
-# Analysis-only blocks stay out of the runs' config, so editing them reruns no simulation.
+# Analysis-only blocks stay out of the runs' config, so editing them reruns no simulation
+# (the checkpoints ignore the same blocks: sandrepro.checkpoint.NEUTRAL_BLOCKS).
 RUN_CONFIG_EXCLUDES = ("sensitivity",)
 
 
