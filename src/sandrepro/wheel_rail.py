@@ -625,23 +625,12 @@ def triangle_fragments(n_triangles, cohesive_triangles, alive):
     parent = np.arange(n_triangles)
     for e in range(cohesive_triangles.shape[0]):
         if alive[e]:
-            a = cohesive_triangles[e, 0]
-            b = cohesive_triangles[e, 1]
-            while parent[a] != a:
-                parent[a] = parent[parent[a]]
-                a = parent[a]
-            while parent[b] != b:
-                parent[b] = parent[parent[b]]
-                b = parent[b]
-            if a != b:
-                parent[max(a, b)] = min(a, b)
+            ct._union(parent, cohesive_triangles[e, 0], cohesive_triangles[e, 1])
     labels = np.full(n_triangles, -1, np.int64)
     root_label = np.full(n_triangles, -1, np.int64)
     n = 0
     for t in range(n_triangles):
-        r = t
-        while parent[r] != r:
-            r = parent[r]
+        r = ct._find(parent, t)
         if root_label[r] < 0:
             root_label[r] = n
             n += 1
