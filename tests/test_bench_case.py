@@ -12,6 +12,9 @@ import sys
 
 import yaml
 
+from sandrepro.explicit import smooth_step
+from sandrepro.wheel_rail import MAX_PRELOAD_EXTENSIONS
+
 KEYS = (
     "steps_per_s", "rolling_steps_per_s", "element_updates_per_s", "contact_share",
     "contact_share_preload", "contact_share_rolling", "peak_rss_mib", "projected_full_wall_s",
@@ -37,7 +40,21 @@ def test_bench_case_json_has_positive_finite_figures(root, tmp_path):
         assert math.isfinite(value) and value > 0, (key, value)
     assert data["case"] == "size_0.71mm_traction" and data["travel_mm"] == 0.3
     assert 0 < data["contact_share"] < 1
-    assert data["steps"] == data["preload_steps"] + data["rolling_steps"]
+    # the rolling steps are those the wheel's smooth ramp needs to cover 0.3 mm (counted
+    # apart from the solver's step counter)
+    sim = cfg["simulation"]
+    lo, hi = 0.0, 1.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        d = smooth_step(mid, sim["accel_time"])[2]
+        lo, hi = (mid, hi) if sim["wheel_speed"] * d < 0.3 else (lo, mid)
+    assert abs(data["rolling_steps"] - hi / data["dt_s"]) <= 2.0
+    # the preload lasts its base time, extended by whole base times until it settles
+    base_steps = sim["preload_time"] / data["dt_s"]
+    k = round(data["preload_steps"] / base_steps)
+    assert 1 <= k <= 1 + MAX_PRELOAD_EXTENSIONS
+    assert abs(data["preload_steps"] - k * base_steps) <= 2.0 * k
+    assert sum(c["steps"] for c in data["chunks"]) == data["rolling_steps"]
     # the element updates count triangles and cohesive elements
     n_el = data["n_triangles"] + data["n_cohesive"]
     assert math.isclose(data["element_updates_per_s"], n_el * data["steps_per_s"], rel_tol=1e-9)

@@ -179,7 +179,6 @@ def run_benchmark(steps: int = DEFAULT_STEPS, threads: list[int] | None = None) 
             "deleted_cohesive": int(st.acc[ACC_N_DELETED]),
             "energy_balance_error": e["balance_error"],
         })
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return {
         "problem": "10 mm cohesive disc, 0.1 mm mesh, |y| > 0.95 R at 1 m/s",
         "n_nodes": model.n_nodes,
@@ -190,7 +189,7 @@ def run_benchmark(steps: int = DEFAULT_STEPS, threads: list[int] | None = None) 
         "mesh_s": t_mesh,
         "warmup_s": t_compile,
         "numba_threading_layer": numba.threading_layer(),
-        "peak_rss_mib": rss / 1024.0 if sys.platform != "darwin" else rss / 2**20,
+        "peak_rss_mib": _peak_rss_mib(),
         "results": results,
     }
 
