@@ -73,7 +73,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from .datasets import NORMALISED_VARIABLE, has_snapshots, select_operation
+from .datasets import NORMALISED_VARIABLE, group_centroids, has_snapshots, select_operation
 
 REPRODUCED = "reproduced"
 PARTLY = "partly"
@@ -658,21 +658,6 @@ def claim_8(
 # --- claim 9: fragment displacement from the run files -------------------------------------------
 
 
-def _group_centroids(points: np.ndarray, tri: np.ndarray, inverse: np.ndarray, k: int):
-    """Area-weighted centroids (k, 2) and areas (k,) of triangle groups ``inverse``."""
-    p = points[tri]  # (m, 3, 2)
-    cross = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (
-        p[:, 2, 0] - p[:, 0, 0]) * (p[:, 1, 1] - p[:, 0, 1])
-    area = 0.5 * np.abs(cross)
-    c = p.mean(axis=1)
-    a = np.bincount(inverse, weights=area, minlength=k)
-    w = np.where(a[inverse] > 0, area, 1.0)  # a degenerate group falls back to equal weights
-    wsum = np.bincount(inverse, weights=w, minlength=k)
-    cx = np.bincount(inverse, weights=w * c[:, 0], minlength=k) / wsum
-    cy = np.bincount(inverse, weights=w * c[:, 1], minlength=k) / wsum
-    return np.stack([cx, cy], axis=1), a
-
-
 def fragment_displacement(case: xr.Dataset, index: int = -1, initial: int = 0) -> dict:
     """Displacement of the fragments along the rail between two snapshots of a run file.
 
@@ -698,8 +683,8 @@ def fragment_displacement(case: xr.Dataset, index: int = -1, initial: int = 0) -
     x1 = np.asarray(case["particle_x"].isel(snapshot=index).values, dtype=float)
     frag = np.asarray(case["fragment_id"].isel(snapshot=index).values, dtype=np.int64)
     ids, inverse = np.unique(frag, return_inverse=True)
-    c0, _ = _group_centroids(x0, tri, inverse, ids.size)
-    c1, area = _group_centroids(x1, tri, inverse, ids.size)
+    c0, _ = group_centroids(x0, tri, inverse, ids.size)
+    c1, area = group_centroids(x1, tri, inverse, ids.size)
     dx = c1[:, 0] - c0[:, 0]
     wheel_x = float(case["snapshot_wheel_centre"].isel(snapshot=index).values[0])
     return {

@@ -178,6 +178,27 @@ def _interp(grid: np.ndarray, x: np.ndarray, y: np.ndarray, step: bool) -> np.nd
     return out
 
 
+def group_centroids(points: np.ndarray, tri: np.ndarray, inverse: np.ndarray,
+                    k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Area-weighted centroids (k, 2) (mm) and areas (k,) (mm^2) of groups of triangles.
+
+    ``points`` (n, 2) node positions, ``tri`` (m, 3) triangles, ``inverse`` (m,) the group
+    (0 .. k-1) of each triangle. A group of zero area (degenerate) falls back to equal weights.
+    """
+    p = points[tri]  # (m, 3, 2)
+    cross = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (
+        p[:, 2, 0] - p[:, 0, 0]
+    ) * (p[:, 1, 1] - p[:, 0, 1])
+    area = 0.5 * np.abs(cross)
+    tri_c = p.mean(axis=1)
+    a = np.bincount(inverse, weights=area, minlength=k)
+    w = np.where(a[inverse] > 0, area, 1.0)
+    wsum = np.bincount(inverse, weights=w, minlength=k)
+    cx = np.bincount(inverse, weights=w * tri_c[:, 0], minlength=k) / wsum
+    cy = np.bincount(inverse, weights=w * tri_c[:, 1], minlength=k) / wsum
+    return np.stack([cx, cy], axis=1), a
+
+
 def snapshot_fragments(case: xr.Dataset, index: int = -1) -> dict[str, np.ndarray]:
     """Fragments of one snapshot of a run file: centroid, area, triangles.
 
@@ -198,23 +219,12 @@ def snapshot_fragments(case: xr.Dataset, index: int = -1) -> dict[str, np.ndarra
     tri = np.asarray(case["triangles"].values, dtype=np.int64)
     x = np.asarray(case["particle_x"].isel(snapshot=index).values, dtype=float)
     frag = np.asarray(case["fragment_id"].isel(snapshot=index).values, dtype=np.int64)
-    p = x[tri]  # (m, 3, 2)
-    cross = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (
-        p[:, 2, 0] - p[:, 0, 0]
-    ) * (p[:, 1, 1] - p[:, 0, 1])
-    area = 0.5 * np.abs(cross)
-    tri_c = p.mean(axis=1)
     ids, inverse = np.unique(frag, return_inverse=True)
-    a = np.bincount(inverse, weights=area, minlength=ids.size)
+    centroid, a = group_centroids(x, tri, inverse, ids.size)
     n = np.bincount(inverse, minlength=ids.size)
-    # area weights; a fragment of zero area (degenerate) falls back to equal weights
-    w = np.where(a[inverse] > 0, area, 1.0)
-    wsum = np.bincount(inverse, weights=w, minlength=ids.size)
-    cx = np.bincount(inverse, weights=w * tri_c[:, 0], minlength=ids.size) / wsum
-    cy = np.bincount(inverse, weights=w * tri_c[:, 1], minlength=ids.size) / wsum
     return {
         "id": ids,
-        "centroid": np.stack([cx, cy], axis=1),
+        "centroid": centroid,
         "area": a,
         "n_triangles": n,
         "wheel_centre": np.asarray(case["snapshot_wheel_centre"].isel(snapshot=index).values),
