@@ -29,35 +29,38 @@ import numpy as np
 import xarray as xr
 
 from . import __version__
+from .run_output import HISTORY_UNITS
 
 #: Studies of the paper (section 3): particle size, particle shape, particle number.
 STUDIES = ("size", "shape", "number")
 
 #: Time histories stacked into the study dataset: name -> (units, long_name).
 HISTORY_VARIABLES: dict[str, tuple[str, str]] = {
-    "mu": ("1", "adhesion enhancement F / N (positive when it helps the operation)"),
-    "mu_per_fragment": ("1", "adhesion enhancement per fragment, mu / n_fragments"),
-    "n_fragments": ("1", "number of fragments (groups joined by intact cohesive elements)"),
-    "F_x": ("N", "tangential force on the wheel reference point (+x)"),
-    "F_y": ("N", "normal force on the wheel reference point"),
-    "M_z": ("N mm", "moment on the wheel reference point"),
-    "wheel_rotation": ("rad", "wheel rotation"),
-    "fraction_deleted": ("1", "share of cohesive elements deleted"),
-    "E_kinetic": ("mJ", "kinetic energy"),
-    "E_strain": ("mJ", "strain energy"),
-    "E_cohesive": ("mJ", "recoverable cohesive energy"),
-    "E_fracture": ("mJ", "fracture energy dissipated by the cohesive elements"),
-    "E_viscous": ("mJ", "energy dissipated by bulk viscosity"),
-    "E_contact": ("mJ", "contact penalty energy"),
-    "E_friction": ("mJ", "energy dissipated by friction"),
-    "W_external": ("mJ", "work of the external loads"),
-    "energy_balance_error": ("1", "relative energy balance error"),
-    "kinetic_to_internal": ("1", "kinetic over internal energy of particle and rail"),
-    "max_penetration": ("mm", "largest contact penetration so far"),
-    "max_penetration_wheel": ("mm", "largest penetration into the wheel so far"),
-    "max_penetration_rail": ("mm", "largest particle-rail penetration so far"),
-    "max_penetration_fragment": ("mm", "largest fragment-fragment penetration so far"),
-    "E_kinetic_particle": ("mJ", "kinetic energy of the particle"),
+    name: HISTORY_UNITS[name] for name in (
+        "mu",
+        "mu_per_fragment",
+        "n_fragments",
+        "F_x",
+        "F_y",
+        "M_z",
+        "wheel_rotation",
+        "fraction_deleted",
+        "E_kinetic",
+        "E_strain",
+        "E_cohesive",
+        "E_fracture",
+        "E_viscous",
+        "E_contact",
+        "E_friction",
+        "W_external",
+        "energy_balance_error",
+        "kinetic_to_internal",
+        "max_penetration",
+        "max_penetration_wheel",
+        "max_penetration_rail",
+        "max_penetration_fragment",
+        "E_kinetic_particle",
+    )
 }
 
 #: Derived here, not in the run file: the paper's normalisation (section 3.2, "divided by the

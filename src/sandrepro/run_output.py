@@ -13,6 +13,40 @@ import xarray as xr
 
 from . import __version__
 
+#: Every time history of a run file: name -> (units, long_name). The one registry: the study
+#: datasets (:data:`sandrepro.datasets.HISTORY_VARIABLES`) take theirs from it.
+HISTORY_UNITS = {
+    "time": ("s", "simulated time"),
+    "wheel_displacement": ("mm", "wheel-centre travel since the start of rolling"),
+    "wheel_rotation": ("rad", "wheel rotation"),
+    "wheel_y": ("mm", "wheel-centre height above the undeformed rail top"),
+    "F_x": ("N", "tangential contact force on the wheel (+x), per mm thickness"),
+    "F_y": ("N", "normal contact force on the wheel (+y), per mm thickness"),
+    "M_z": ("N mm", "contact moment on the wheel about its centre"),
+    "mu": ("1", "adhesion enhancement F/N, positive when it helps the operation"),
+    "n_fragments": ("1", "fragments: triangles joined by intact cohesive elements"),
+    "mu_per_fragment": ("1", "mu divided by the current fragment count"),
+    "fraction_deleted": ("1", "share of cohesive elements deleted"),
+    "E_kinetic": ("mJ", "kinetic energy of nodes and wheel"),
+    "E_kinetic_particle": ("mJ", "kinetic energy of the particle"),
+    "E_kinetic_rail": ("mJ", "kinetic energy of the rail"),
+    "E_strain": ("mJ", "elastic strain energy of the triangles"),
+    "E_cohesive": ("mJ", "recoverable energy of the cohesive elements"),
+    "E_fracture": ("mJ", "fracture energy dissipated"),
+    "E_viscous": ("mJ", "bulk-viscosity dissipation"),
+    "E_contact": ("mJ", "penalty and stick energy stored in contact"),
+    "E_friction": ("mJ", "friction and contact-damping dissipation"),
+    "E_damping": ("mJ", "preload damping dissipation"),
+    "W_external": ("mJ", "work of the wheel drive and load"),
+    "energy_balance_error": ("1", "relative energy balance error"),
+    "kinetic_to_internal": ("1", "kinetic over internal energy of particle and rail"),
+    "max_penetration": ("mm", "largest contact penetration so far"),
+    "max_penetration_wheel": ("mm", "largest penetration of a node into the wheel so far"),
+    "max_penetration_rail": ("mm", "largest particle-rail penetration so far"),
+    "max_penetration_fragment": ("mm", "largest fragment-fragment penetration so far"),
+    "n_contacts": ("1", "active contacts"),
+}
+
 
 def git_commit() -> str:
     """Commit of the source tree, or ``unknown``."""
