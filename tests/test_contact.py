@@ -911,6 +911,45 @@ def test_class_pair_factor_stiffens_the_rail_and_reports_penetration_per_kind():
     assert s.work.fmeta[C.FMETA_PEN_PARTICLE] == pytest.approx(delta)
 
 
+@pytest.mark.parametrize("factor", [0.01, 0.5, 4.0])
+def test_stick_history_gains_no_energy_when_the_stick_stiffness_changes(factor):
+    """A block stuck on a particle face with a stick force; then its stick stiffness changes
+    (the hand-over softening k_scale, or another master class) with nothing moving: the
+    stick energy never grows, and stored plus booked energy is what the spring held (a
+    softer spring keeps the energy with a scaled force, a stiffer one keeps the force and
+    its lost energy is booked as dissipated)."""
+    delta, k, kt, dt = 0.001, 1.0e5, 1.0e5, 1e-8
+    x, seg, cls = block_on_rail(-delta)
+    particle_master = C.Segments(seg.nodes, seg.excl, np.ones(seg.n, np.int64), seg.cohesive)
+    s = Scene(x, particle_master, np.array([1, 1, 1, 1]), k=k, kt=kt, capture=0.02)
+    s.build()
+    v = np.zeros_like(s.x)
+    v[2:, 0] = 0.1 / dt * 1e-3  # 1e-4 mm of slip per step: sticks (mu f_n = 50 N)
+    for _ in range(3):
+        f, pen, n_act = s.forces(v=v, dt=dt)
+    assert n_act == 2
+    held = s.energies[1]
+    f_before = f[2:, 0].copy()
+    np.testing.assert_allclose(np.abs(f_before), 3 * kt * 1e-4, rtol=1e-9)  # sticking
+    assert held == pytest.approx(2 * (3 * kt * 1e-4) ** 2 / (2 * kt), rel=1e-9)
+    s.k_scale[:] = factor  # same-class pair: the stick stiffness becomes factor * kt
+    f, pen, n_act = s.forces(v=np.zeros_like(s.x), dt=dt)
+    e_stick, d_fric = s.energies[1], s.energies[2]
+    assert d_fric >= -1e-15
+    assert e_stick <= held * (1 + 1e-12)
+    assert e_stick + d_fric == pytest.approx(held, rel=1e-9)
+    if factor < 1.0:  # softer: force scaled by sqrt(factor) (same energy) up to mu f_n
+        cap = 0.5 * factor * k * delta
+        f_soft = np.sign(f_before) * np.minimum(np.abs(f_before) * np.sqrt(factor), cap)
+        np.testing.assert_allclose(f[2:, 0], f_soft, rtol=1e-9)
+        assert e_stick == pytest.approx(np.sum(f_soft**2) / (2 * factor * kt), rel=1e-9)
+        if factor == 0.5:  # below the cap: the stick energy is kept
+            assert e_stick == pytest.approx(held, rel=1e-9)
+    else:  # stiffer: same force, energy held / factor
+        assert e_stick == pytest.approx(held / factor, rel=1e-9)
+        np.testing.assert_allclose(f[2:, 0], f_before, rtol=1e-9)
+
+
 @pytest.mark.parametrize("zeta", [0.05, 0.2])
 def test_contact_damping_gives_the_damped_oscillator_restitution_and_books_its_energy(zeta):
     """A block dropped on a segment with contact damping zeta rebounds with the restitution

@@ -933,7 +933,14 @@ def segment_contact_forces(
     kt_used : (n_nodes,) float64
         Stick stiffness each slave node had at its last contact, N/mm (read and
         updated): the stick energy released when the node leaves is
-        ``|f_t|^2 / (2 kt_used)``.
+        ``|f_t|^2 / (2 kt_used)``. When a node's stick stiffness changes between calls
+        (another master class, the hand-over softening), its force history is scaled by
+        ``sqrt(k_new / k_old)`` onto a softer spring (same stick energy) and kept onto a
+        stiffer one (the energy it no longer holds is booked as dissipated): with the
+        history kept as it was, a switch from the rail (20 x) to a freshly deleted face
+        (k_scale down to a few %) booked |f_t|^2 / (2 k_new), up to hundreds of times
+        the stored energy, as friction dissipation (a 2 mm crushing run: 2,800 mJ within
+        1 mm of travel, balance error 0.02 -> 0.19).
     mass, damping_ratio
         Nodal masses (t) and the contact damping ratio, as in
         :func:`wheel_contact_forces` (``c = 2 zeta sqrt(k m_slave)``, on the normal
@@ -1087,9 +1094,23 @@ def segment_contact_forces(
         fd = -2.0 * damping_ratio * math.sqrt(kn_i * mass[i]) * wn
         fd = max(fd, -fn)
         d_fric -= fd * wn * dt
+        # the stick history carried over a change of stick stiffness (another master class,
+        # the hand-over softening) must not gain energy: onto a softer spring the force is
+        # scaled to keep |s|^2 / (2 k_t); onto a stiffer one it is kept and the energy the
+        # stiffer spring no longer holds is dissipated
+        sx = slip[i, 0]
+        sy = slip[i, 1]
+        k_old = kt_used[i]
+        if k_old > 0.0 and kt_i > 0.0 and kt_i != k_old and (sx != 0.0 or sy != 0.0):
+            if kt_i < k_old:
+                r = math.sqrt(kt_i / k_old)
+                sx *= r
+                sy *= r
+            else:
+                d_fric += 0.5 * (sx * sx + sy * sy) * (1.0 / k_old - 1.0 / kt_i)
         ft, es, df = coulomb_return_map(
-            slip[i, 0],
-            slip[i, 1],
+            sx,
+            sy,
             ex,
             ey,
             wt * dt,
