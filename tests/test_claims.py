@@ -342,6 +342,21 @@ def test_unfinished_run_gives_not_evaluated(tmp_path, paper_like):
     assert "unfinished" in r["numbers"]["reason"]
 
 
+def test_comparison_with_an_unfinished_case_is_at_most_partly(tmp_path, paper_like):
+    """Claims 5 and 7 compare every case of a study: with one unfinished, the rest can
+    agree ("partly", naming it) or not ("not reproduced"), never "reproduced"."""
+    specs = modified(only(paper_like_specs(), "number"), "number_case1_traction",
+                     reach_mm=40.0)
+    data = with_study(paper_like, specs, tmp_path, "number")
+    r = claims.claim_7(data)
+    assert r["verdict"] == claims.PARTLY
+    assert r["numbers"]["unfinished"] == ["case1"]
+    assert "case1" not in r["numbers"]["peaks"] and "unfinished" in r["ours"]
+    ratio = r["numbers"]["max_min_ratio"]
+    assert claims.claim_7(data, max_ratio=ratio * 0.99)["verdict"] == claims.NOT_REPRODUCED
+    assert claims.claim_7(paper_like)["numbers"]["unfinished"] == []
+
+
 def test_thresholds_are_arguments(paper_like, paper_runs):
     ratio = claims.claim_5(paper_like)["numbers"]["max_min_ratio"]
     assert claims.claim_5(paper_like, max_ratio=ratio * 1.001)["verdict"] == claims.REPRODUCED

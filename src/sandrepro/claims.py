@@ -236,6 +236,16 @@ def _cases(datasets: Mapping, study: str, operation: str | None, minimum: int) -
     return sub
 
 
+def _unfinished(datasets: Mapping, study: str, operation: str | None) -> list[str]:
+    """Labels of the incomplete cases of ``study`` (and ``operation``)."""
+    ds = datasets.get(study) if datasets else None
+    if ds is None or "complete" not in ds:
+        return []
+    sub = select_operation(ds, operation) if operation else ds
+    complete = np.asarray(sub["complete"].values).astype(bool)
+    return [str(lb) for lb in sub["label"].values[~complete]]
+
+
 def _x(ds: xr.Dataset) -> np.ndarray:
     return np.asarray(ds["wheel_displacement"].values, dtype=float)
 
@@ -553,12 +563,19 @@ def _max_min_claim(cid: int, datasets: Mapping, study: str, operation: str, max_
     peaks = _peaks(ds)
     ratio = _max_min(peaks)
     ok = bool(ratio <= max_ratio) if inclusive else bool(ratio < max_ratio)
+    missing = _unfinished(datasets, study, operation)
     ours = (
         f"peaks {', '.join(f'{lb}: {_g(p)}' for lb, p in zip(map(str, ds['label'].values), peaks))}"
         f"; max/min = {_g(ratio)} (needs {'<=' if inclusive else '<'} {max_ratio:g})"
     )
-    numbers = {"peaks": _by_label(ds, peaks), "max_min_ratio": _f(ratio), "max_ratio": max_ratio}
-    return _result(cid, _verdict(ok), ours, numbers)
+    verdict = _verdict(ok)
+    if missing:  # the cases that ran agree or not; the claim is about all of them
+        ours += f"; unfinished, not compared: {', '.join(missing)}"
+        if verdict == REPRODUCED:
+            verdict = PARTLY
+    numbers = {"peaks": _by_label(ds, peaks), "max_min_ratio": _f(ratio), "max_ratio": max_ratio,
+               "unfinished": missing}
+    return _result(cid, verdict, ours, numbers)
 
 
 def claim_5(datasets: Mapping, max_ratio: float = SHAPE_MAX_MIN_RATIO,
