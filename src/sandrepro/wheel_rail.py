@@ -85,16 +85,10 @@ MAX_PRELOAD_EXTENSIONS = 5
 #: Contacts a node may carry at once (wheel and two segments) in the stable-increment
 #: estimate of the contact springs.
 CONTACT_MULTIPLICITY = 3.0
-#: The same for rail top nodes, masters of the fragment node copies piled on their two
-#: segments (up to six triangles meet at a mesh vertex, and a pile holds several vertices
-#: per segment). With 3 a braking run blew up at a rail node (8e5 mm/s); with 8 the
-#: braking runs drifted off their energy balance from about 60 mm (0.05 to 0.25 within
-#: 2 mm; resumed 1 mm braking run, 63-68 mm: 0.33), which halving dt removed (0.0017):
-#: the pile's springs outran the increment. With 16 the 1 mm run still drifted from 67 mm
-#: (0.25 at 84 mm); with 32 it stayed under 0.006 from 63 to 88 mm, but the 0.71 mm run
-#: still drifted to 0.058 (0.049 from 63.5 to 85 mm; 64: 0.011; half the increment: 0.005
-#: to 78 mm). 64 adds about 8 % to the model mass, all in the rail's top row (its
-#: triangles about 16x denser); the increment is unchanged (docs/wheel_rail.md).
+#: The same for rail top nodes, masters of every fragment node copy piled on their two
+#: segments. With 8 the braking runs' energy balance drifted off (the pile's springs
+#: outran the increment; halving dt cured it); 64 keeps the increment and adds about 8 % to
+#: the model mass, all in the rail's top row (measurements: docs/wheel_rail.md).
 RAIL_CONTACT_MULTIPLICITY = 64.0
 
 WheelParams = namedtuple(
