@@ -113,7 +113,7 @@ def test_sigkill_at_a_random_moment_then_rerun_gives_the_same_history(tiny, refe
     out = tiny / "killed.nc"
     ck = ckpt.default_path(out)
     cmd = command(tiny / "tiny.yaml", out)
-    for attempt in range(4):  # a kill that comes after the end is retried earlier
+    for attempt in range(6):  # a kill that comes after the file is written is retried earlier
         delay = rng.uniform(0.0, 0.85) * rolling / (attempt + 1)
         with open(tiny / "killed.log", "w") as log:
             proc = _start(cmd, tiny, log)
@@ -121,12 +121,15 @@ def test_sigkill_at_a_random_moment_then_rerun_gives_the_same_history(tiny, refe
             time.sleep(delay)
             proc.send_signal(signal.SIGKILL)
             proc.wait(timeout=60)
-        if proc.returncode == -signal.SIGKILL:
+        if proc.returncode == -signal.SIGKILL and not out.exists():
             break
+        if out.exists():  # killed (or ended) after the write: the file must be whole
+            assert differences(open_run(ref), open_run(out)) == [], f"seed {seed}"
         out.unlink(missing_ok=True)
+        ck.unlink(missing_ok=True)  # a kill between the write and the clean-up leaves it
     why = f"seed {seed}, killed {delay:.3f} s after the first checkpoint"
     assert proc.returncode == -signal.SIGKILL, why
-    assert not out.exists(), why  # a killed run leaves no file that looks finished
+    assert not out.exists(), why  # a run killed before its write leaves no file
     assert ck.exists(), why
     killed_at = ckpt.load(ck)[0]["step"]
     again = run_cli(cmd, cwd=tiny)
