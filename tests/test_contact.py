@@ -960,6 +960,7 @@ def test_contact_damping_gives_the_damped_oscillator_restitution_and_books_its_e
     x, seg, cls = block_on_rail(2e-4)
     s = Scene(x, seg, cls, k=k, kt=1e4, capture=0.02, skin=0.01)
     s.mass = np.full(x.shape[0], m)
+    s.mass[:2] = np.inf  # step_block holds the rail nodes fixed
     s.damping = zeta
     s.mu_matrix = np.zeros((2, 2))
     v = np.zeros_like(x)
@@ -993,6 +994,53 @@ def no_tension_rebound(k, m, v0, zeta, dt):
         y += h * vy
         if y >= 0 and vy > 0:
             return vy
+
+
+@pytest.mark.parametrize("heavy", [1.0, 1.0e5])
+def test_contact_damping_of_a_heavy_node_on_a_light_segment_uses_the_pair_mass(heavy):
+    """A free slave node of mass ``heavy * m_pair`` falls on a free segment whose two nodes
+    (mass m each) meet it at mid-length (contact-point mass 2 m, pair mass m_pair). The
+    relative normal velocity rebounds like the no-tension spring-dashpot of the pair
+    mass, the energy lost is the booked dissipation, and none is gained. A dashpot sized
+    on the slave's mass alone (c = 2 zeta sqrt(k M)) outruns the increment for the heavy
+    node (c dt / m_pair = 6 here) and throws the segment off (a rail node on a fragment
+    corner, the 2.80 mm braking run)."""
+    k, m, v0, zeta = 1.0e5, 1.0e-9, 1.0e3, 0.2
+    big = heavy * 2.0 * m  # slave mass, in units of the contact point's mass 2 m
+    m_pair = 1.0 / (1.0 / big + 0.25 / m + 0.25 / m)
+    omega = math.sqrt(k / m_pair)
+    dt = 0.025 * 2 / omega
+    # nodes 0, 1: the light segment; 2: the slave; 3: the far end of the slave's own
+    # face (a node on a face is what makes a slave), out of reach of everything
+    x = np.array([[0.05, 0.0], [-0.05, 0.0], [0.0, 2e-4], [0.0, 5.0]])
+    seg = C.Segments.concatenate(
+        [
+            C.rail_segments(np.array([[0, 1]])),
+            C.Segments(np.array([[2, 3]]), np.array([[2, 3, -1]]), np.array([1]), np.array([-1])),
+        ]
+    )
+    s = Scene(x, seg, np.array([0, 0, 1, 1]), k=k, kt=1e4, capture=0.02, skin=0.01)
+    s.mass = np.array([m, m, big, m])
+    s.damping = zeta
+    s.mu_matrix = np.zeros((2, 2))
+    v = np.zeros_like(x)
+    v[2, 1] = -v0
+    mass = s.mass[:, None]
+    ke0 = 0.5 * float(np.sum(mass * v ** 2))
+    dissipated = 0.0
+    for _ in range(4000):
+        if C.needs_rebuild(x, s.work.x_ref, s.work.slave_nodes, s.work.meta, s.skin):
+            s.build()
+        f, _, _ = s.forces(v, dt)
+        dissipated += s.energies[2]
+        v += dt * f / mass
+        x += dt * v
+    rel = v[2, 1] - 0.5 * (v[0, 1] + v[1, 1])
+    assert np.isfinite(v).all()
+    assert rel == pytest.approx(no_tension_rebound(k, m_pair, v0, zeta, dt), rel=0.02)
+    ke1 = 0.5 * float(np.sum(mass * v ** 2))
+    assert ke1 < ke0
+    assert dissipated == pytest.approx(ke0 - ke1, rel=0.02)
 
 
 def test_wheel_contact_damping_gives_the_same_restitution_and_books_its_energy():

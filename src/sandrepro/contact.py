@@ -943,8 +943,9 @@ def segment_contact_forces(
         1 mm of travel, balance error 0.02 -> 0.19).
     mass, damping_ratio
         Nodal masses (t) and the contact damping ratio, as in
-        :func:`wheel_contact_forces` (``c = 2 zeta sqrt(k m_slave)``, on the normal
-        velocity relative to the segment); the dissipation is in ``d_friction``.
+        :func:`wheel_contact_forces`, on the normal velocity relative to the segment
+        (``c = 2 zeta sqrt(k m_pair)``, ``1 / m_pair = 1 / m_i + N_a^2 / m_a + N_b^2 /
+        m_b``: the mass that velocity sees); the dissipation is in ``d_friction``.
 
     Returns
     -------
@@ -1091,7 +1092,11 @@ def segment_contact_forces(
         wy = v[i, 1] - na * v[a, 1] - nb * v[b, 1]
         wt = wx * ex + wy * ey
         wn = wx * nx + wy * ny
-        fd = -2.0 * damping_ratio * math.sqrt(kn_i * mass[i]) * wn
+        # critical damping of the pair: the mass the relative normal velocity sees,
+        # 1 / m = 1 / m_i + N_a^2 / m_a + N_b^2 / m_b (a heavy rail node pressing a
+        # light fragment corner: with m_i alone the damper outran the increment)
+        inv_m = 1.0 / mass[i] + na * na / mass[a] + nb * nb / mass[b]
+        fd = -2.0 * damping_ratio * math.sqrt(kn_i / inv_m) * wn
         fd = max(fd, -fn)
         d_fric -= fd * wn * dt
         # the stick history carried over a change of stick stiffness (another master class,
