@@ -900,6 +900,7 @@ def test_class_pair_factor_stiffens_the_rail_and_reports_penetration_per_kind():
     np.testing.assert_allclose(f[2:, 1], 20.0 * k * delta, rtol=1e-12)
     assert s.work.fmeta[C.FMETA_PEN_RAIL] == pytest.approx(delta)
     assert s.work.fmeta[C.FMETA_PEN_PARTICLE] == 0.0
+    assert s.work.fmeta[C.FMETA_OVERLAP_RAIL] == pytest.approx(delta)  # the half-space
     # the same block on a particle face: k_scale applies, no class factor
     particle_master = C.Segments(seg.nodes, seg.excl, np.ones(seg.n, np.int64), seg.cohesive)
     s = Scene(x, particle_master, np.array([1, 1, 1, 1]), k=k, capture=0.02)
@@ -909,6 +910,34 @@ def test_class_pair_factor_stiffens_the_rail_and_reports_penetration_per_kind():
     f, pen, n_act = s.forces()
     np.testing.assert_allclose(f[2:, 1], 0.25 * k * delta, rtol=1e-12)
     assert s.work.fmeta[C.FMETA_PEN_PARTICLE] == pytest.approx(delta)
+
+
+@pytest.mark.parametrize(
+    "node, overlap",
+    [
+        ((0.05, 0.002), 0.002),  # inside, nearest to the face: the penetration
+        ((0.104, 0.003), 0.0),  # in the notch past b: behind the face's line, outside
+        # inside, nearer the edge b -> c than the face: the inward distance to b -> c
+        ((0.085, 0.02), (-0.05 * 0.02 + 0.08 * 0.015) / math.hypot(0.05, 0.08)),
+    ],
+)
+def test_overlap_is_the_depth_inside_the_master_triangle(node, overlap):
+    """Triangle a = (0, 0), b = (0.1, 0), c = (0.05, 0.08) with its face a -> b (solid
+    above). A fragment corner (its own face pointing away) behind the face's line gets
+    the penalty on that distance, and fmeta's overlap is how far it is inside the
+    triangle: the least inward distance to the three edges, zero outside."""
+    x = np.array([[0.0, 0.0], [0.1, 0.0], [0.05, 0.08], node, np.subtract(node, 1.0)])
+    seg = C.Segments(np.array([[0, 1], [3, 4]]), np.array([[0, 1, 2], [3, 4, -1]]),
+                     np.array([1, 1]), np.array([-1, -1]))
+    s = Scene(x, seg, np.ones(5, np.int64), k=1.0e5, capture=0.021, ext_tol=0.005)
+    s.build()
+    f, pen, n_act = s.forces()
+    assert n_act == 1
+    assert pen == pytest.approx(node[1], abs=1e-15)
+    np.testing.assert_allclose(f[3], [0.0, -1.0e5 * node[1]], rtol=1e-12)  # out of the body
+    assert s.work.fmeta[C.FMETA_PEN_PARTICLE] == pytest.approx(node[1], abs=1e-15)
+    assert s.work.fmeta[C.FMETA_OVERLAP_PARTICLE] == pytest.approx(overlap, abs=1e-15)
+    assert s.work.fmeta[C.FMETA_OVERLAP_RAIL] == 0.0
 
 
 @pytest.mark.parametrize("factor", [0.01, 0.5, 4.0])

@@ -85,7 +85,9 @@ FMETA_CELL = 0  # cell size of the last build, mm
 FMETA_RADIUS = 1  # search radius of the last build, mm
 FMETA_PEN_RAIL = 2  # deepest penetration of the last force call, pairs with the rail, mm
 FMETA_PEN_PARTICLE = 3  # the same for particle-particle (fragment) pairs, mm
-FMETA_SIZE = 4
+FMETA_OVERLAP_RAIL = 4  # deepest overlap (inside the master body) of the last call, rail pairs, mm
+FMETA_OVERLAP_PARTICLE = 5  # the same for fragment pairs, mm
+FMETA_SIZE = 6
 
 #: Depth, as a share of the capture depth, up to which a node-to-segment contact picked
 #: up by a node that was out of contact acts at once; the excess becomes the node's
@@ -910,7 +912,13 @@ def segment_contact_forces(
     fmeta : (FMETA_SIZE,) float64
         ``FMETA_PEN_RAIL`` and ``FMETA_PEN_PARTICLE`` are set to the deepest
         penetration of this call between classes (particle on rail, rail on
-        particle) and within one class (fragment on fragment), mm.
+        particle) and within one class (fragment on fragment), mm;
+        ``FMETA_OVERLAP_RAIL`` and ``FMETA_OVERLAP_PARTICLE`` to the deepest overlap,
+        mm: how far a node is inside the master's body, the owner triangle of a
+        fragment face (the least inward distance to its three edges) or the half-space
+        under a rail face. The penetration is the distance behind the face's line; a
+        node in the notch between two fragments, behind a face's line but past its end
+        (``ext_tol``), has a penetration and no overlap.
     node_normal : (n_nodes, 2) float64
         Work array: slave normals (:func:`slave_normals`), refreshed here.
     slip : (n_nodes, 2) float64
@@ -992,6 +1000,8 @@ def segment_contact_forces(
     d_fric = 0.0
     pen_same = 0.0
     pen_cross = 0.0
+    ov_same = 0.0
+    ov_cross = 0.0
     for k in range(n_slaves):
         i = slave_nodes[k]
         px = x[i, 0]
@@ -1143,12 +1153,30 @@ def segment_contact_forces(
         n_active += 1
         if pen > max_pen:
             max_pen = pen
+        # overlap: inside the owner triangle of a fragment face (inward distances to
+        # its edges b -> c and c -> a, the solid on the left as for a -> b)
+        ov = pen
+        c = seg_excl[s, 2]
+        if seg_class[s] != CLASS_RAIL and c >= 0:
+            bx = ax + seg_geom[s, 2]
+            by = ay + seg_geom[s, 3]
+            ux = x[c, 0] - bx
+            uy = x[c, 1] - by
+            ov = min(ov, (ux * (py - by) - uy * (px - bx)) / math.sqrt(ux * ux + uy * uy))
+            ux = ax - x[c, 0]
+            uy = ay - x[c, 1]
+            ov = min(ov, (ux * (py - x[c, 1]) - uy * (px - x[c, 0])) / math.sqrt(ux * ux + uy * uy))
+        ov = max(ov, 0.0)
         if nci == seg_class[s]:
             pen_same = max(pen_same, pen)
+            ov_same = max(ov_same, ov)
         else:
             pen_cross = max(pen_cross, pen)
+            ov_cross = max(ov_cross, ov)
     fmeta[FMETA_PEN_RAIL] = pen_cross
     fmeta[FMETA_PEN_PARTICLE] = pen_same
+    fmeta[FMETA_OVERLAP_RAIL] = ov_cross
+    fmeta[FMETA_OVERLAP_PARTICLE] = ov_same
     return max_pen, n_active, e_pen, e_stick, d_fric
 
 

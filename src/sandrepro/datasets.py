@@ -59,6 +59,8 @@ HISTORY_VARIABLES: dict[str, tuple[str, str]] = {
         "max_penetration_wheel",
         "max_penetration_rail",
         "max_penetration_fragment",
+        "max_overlap_rail",
+        "max_overlap_fragment",
         "E_kinetic_particle",
     )
 }

@@ -123,7 +123,8 @@ def _last(ds, var: str, i: int) -> float:
 
 def diagnostics_rows(datasets: Mapping) -> list[tuple]:
     """Per case: study, case, max |energy error|, max and median KE/IE, max penetration
-    into the wheel, particle-rail and fragment-fragment (mm),
+    into the wheel, particle-rail and fragment-fragment, max overlap particle-rail and
+    fragment-fragment (mm),
     travel reached (mm), final fragments, final deleted share, wall time (s)."""
     rows = []
     for study in sorted(datasets):
@@ -139,6 +140,8 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
                 _g(_max(ds, "max_penetration_wheel", i)),
                 _g(_max(ds, "max_penetration_rail", i)),
                 _g(_max(ds, "max_penetration_fragment", i)),
+                _g(_max(ds, "max_overlap_rail", i)),
+                _g(_max(ds, "max_overlap_fragment", i)),
                 _g(float(ds["reached_mm"].values[i]) if "reached_mm" in ds else float("nan"), 4),
                 _g(float(ds["n_fragments_total"].values[i])
                    if "n_fragments_total" in ds else float("nan"), 4),
@@ -154,7 +157,8 @@ def diagnostics_table(datasets: Mapping) -> str:
         return "No run datasets."
     return md_table(["study", "case", "max energy error (-)", "max KE/IE (-)",
                      "median KE/IE (-)", "max penetration wheel (mm)", "rail (mm)",
-                     "fragment (mm)", "travel reached (mm)", "fragments (end)",
+                     "fragment (mm)", "max overlap rail (mm)", "fragment (mm)",
+                     "travel reached (mm)", "fragments (end)",
                      "deleted share (end)", "wall time (s)"], rows)
 
 

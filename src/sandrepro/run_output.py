@@ -44,6 +44,8 @@ HISTORY_UNITS = {
     "max_penetration_wheel": ("mm", "largest penetration of a node into the wheel so far"),
     "max_penetration_rail": ("mm", "largest particle-rail penetration so far"),
     "max_penetration_fragment": ("mm", "largest fragment-fragment penetration so far"),
+    "max_overlap_rail": ("mm", "largest particle-rail overlap (a node inside the other body) so far"),
+    "max_overlap_fragment": ("mm", "largest fragment-fragment overlap (a node inside the other body) so far"),
     "n_contacts": ("1", "active contacts"),
 }
 

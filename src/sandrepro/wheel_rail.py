@@ -71,7 +71,8 @@ W_X, W_Y, W_VY, W_THETA, W_FX, W_FY, W_MZ, W_S, W_OMEGA, W_VX = range(10)
 W_WORK, W_DAMP, W_FRICTION, W_MAXPEN, W_NCONTACT, W_REBUILDS, W_E_PEN, W_E_STICK = range(10, 18)
 W_P_DX, W_P_DTH, W_P_DY, W_P_FX0, W_P_MZ0, W_P_L0, W_P_L1, W_P_REBUILD = range(18, 26)
 W_PENDING = 26
-W_PEN_WHEEL, W_PEN_RAIL, W_PEN_FRAGMENT, W_SIZE = 27, 28, 29, 30
+W_PEN_WHEEL, W_PEN_RAIL, W_PEN_FRAGMENT, W_OVERLAP_RAIL, W_OVERLAP_FRAGMENT = range(27, 32)
+W_SIZE = 32
 
 #: Cohesive-law keys of the config, in the kernel's order.
 COHESIVE_KEYS = ("k_n", "k_s", "N_max", "S_max", "G_n", "G_s", "eta")
@@ -253,6 +254,8 @@ def finish_step(dt, st, acc, ws, wp, cd, mass):
     ws[W_PEN_WHEEL] = max(ws[W_PEN_WHEEL], pen_w)
     ws[W_PEN_RAIL] = max(ws[W_PEN_RAIL], cd.fmeta[ct.FMETA_PEN_RAIL])
     ws[W_PEN_FRAGMENT] = max(ws[W_PEN_FRAGMENT], cd.fmeta[ct.FMETA_PEN_PARTICLE])
+    ws[W_OVERLAP_RAIL] = max(ws[W_OVERLAP_RAIL], cd.fmeta[ct.FMETA_OVERLAP_RAIL])
+    ws[W_OVERLAP_FRAGMENT] = max(ws[W_OVERLAP_FRAGMENT], cd.fmeta[ct.FMETA_OVERLAP_PARTICLE])
     ws[W_NCONTACT] = n_w + n_s
     ws[W_E_PEN] = e_pw + e_ps
     ws[W_E_STICK] = e_sw + e_ss
@@ -755,6 +758,8 @@ def record(setup: WheelRailSetup, st: ex.State, ws: np.ndarray, rows: list) -> d
         "max_penetration_wheel": float(ws[W_PEN_WHEEL]),
         "max_penetration_rail": float(ws[W_PEN_RAIL]),
         "max_penetration_fragment": float(ws[W_PEN_FRAGMENT]),
+        "max_overlap_rail": float(ws[W_OVERLAP_RAIL]),
+        "max_overlap_fragment": float(ws[W_OVERLAP_FRAGMENT]),
         "n_contacts": float(ws[W_NCONTACT]),
     }
     row.update(energies(setup, st, ws))
@@ -862,6 +867,7 @@ WS_NAMES = (
     "penalty energy", "stick energy", "pending dx", "pending drotation", "pending dy",
     "pending F_x", "pending M_z", "pending load 0", "pending load 1", "pending rebuild",
     "pending", "max penetration wheel", "max penetration rail", "max penetration fragment",
+    "max overlap rail", "max overlap fragment",
 )
 assert len(WS_NAMES) == W_SIZE
 
