@@ -69,11 +69,15 @@ def test_report_renders_partly_and_counts_it(tmp_path):
 
 
 def test_diagnostics_table_from_the_runs(tmp_path):
-    specs = [dataclasses.replace(s, energy_error=0.0371, wall_time_s=987.0)
+    specs = [dataclasses.replace(s, energy_error=0.0371, wall_time_s=987.0, kinetic_ratio=0.08)
              if s.name == "size_1.00mm_braking" else s for s in paper_like_specs()]
     md, _ = _build(specs, tmp_path)
     row = next(line for line in md.splitlines() if "| size_1.00mm_braking |" in line)
     assert "| 0.0371 |" in row and "| 987 |" in row
+    # KE/IE 0.08 all along: max, median, and the whole travel above the 0.05 bound
+    assert "| 0.08 | 0.08 | 1 |" in row
+    other = next(line for line in md.splitlines() if "| size_1.00mm_traction |" in line)
+    assert "| 0.02 | 0.02 | 0 |" in other
     assert md.count("| size |") == 7 and md.count("| number |") == 6
 
 

@@ -113,6 +113,20 @@ def _median(ds, var: str, i: int) -> float:
     return float(np.nanmedian(v)) if np.isfinite(v).any() else float("nan")
 
 
+#: The issue's quasi-static bound on the kinetic over internal energy of particle and rail.
+QUASI_STATIC_KE_IE = 0.05
+
+
+def _share_above(ds, var: str, i: int, limit: float) -> float:
+    """Share of the finite history rows of case ``i`` where ``var`` exceeds ``limit``
+    (rows are equally spaced in travel, so it is a share of the travel)."""
+    if var not in ds:
+        return float("nan")
+    v = np.asarray(ds[var].values[i], dtype=float)
+    v = v[np.isfinite(v)]
+    return float(np.mean(v > limit)) if v.size else float("nan")
+
+
 def _last(ds, var: str, i: int) -> float:
     if var not in ds:
         return float("nan")
@@ -122,7 +136,8 @@ def _last(ds, var: str, i: int) -> float:
 
 
 def diagnostics_rows(datasets: Mapping) -> list[tuple]:
-    """Per case: study, case, max |energy error|, max and median KE/IE, max penetration
+    """Per case: study, case, max |energy error|, max and median KE/IE, the share of
+    the travel with KE/IE above :data:`QUASI_STATIC_KE_IE`, max penetration
     into the wheel, particle-rail and fragment-fragment, max overlap particle-rail and
     fragment-fragment (mm),
     travel reached (mm), final fragments, final deleted share, wall time (s)."""
@@ -137,6 +152,7 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
                 _g(_max(ds, "energy_balance_error", i, absolute=True)),
                 _g(_max(ds, "kinetic_to_internal", i)),
                 _g(_median(ds, "kinetic_to_internal", i)),
+                _g(_share_above(ds, "kinetic_to_internal", i, QUASI_STATIC_KE_IE)),
                 _g(_max(ds, "max_penetration_wheel", i)),
                 _g(_max(ds, "max_penetration_rail", i)),
                 _g(_max(ds, "max_penetration_fragment", i)),
@@ -156,7 +172,8 @@ def diagnostics_table(datasets: Mapping) -> str:
     if not rows:
         return "No run datasets."
     return md_table(["study", "case", "max energy error (-)", "max KE/IE (-)",
-                     "median KE/IE (-)", "max penetration wheel (mm)", "rail (mm)",
+                     "median KE/IE (-)", f"travel share KE/IE > {QUASI_STATIC_KE_IE:g}",
+                     "max penetration wheel (mm)", "rail (mm)",
                      "fragment (mm)", "max overlap rail (mm)", "fragment (mm)",
                      "travel reached (mm)", "fragments (end)",
                      "deleted share (end)", "wall time (s)"], rows)
