@@ -121,12 +121,16 @@ def test_sigkill_at_a_random_moment_then_rerun_gives_the_same_history(tiny, refe
             time.sleep(delay)
             proc.send_signal(signal.SIGKILL)
             proc.wait(timeout=60)
+        log_text = (tiny / "killed.log").read_text()
+        assert proc.returncode in (0, -signal.SIGKILL), log_text
         if proc.returncode == -signal.SIGKILL and not out.exists():
             break
         if out.exists():  # killed (or ended) after the write: the file must be whole
             assert differences(open_run(ref), open_run(out)) == [], f"seed {seed}"
         out.unlink(missing_ok=True)
         ck.unlink(missing_ok=True)  # a kill between the write and the clean-up leaves it
+    else:
+        pytest.fail(f"seed {seed}: no kill landed before the output was written in 6 tries")
     why = f"seed {seed}, killed {delay:.3f} s after the first checkpoint"
     assert proc.returncode == -signal.SIGKILL, why
     assert not out.exists(), why  # a run killed before its write leaves no file

@@ -913,20 +913,24 @@ def test_class_pair_factor_stiffens_the_rail_and_reports_penetration_per_kind():
 
 
 @pytest.mark.parametrize(
-    "node, overlap",
+    "node, away, overlap",
     [
-        ((0.05, 0.002), 0.002),  # inside, nearest to the face: the penetration
-        ((0.104, 0.003), 0.0),  # in the notch past b: behind the face's line, outside
+        ((0.05, 0.002), (-1, -1), 0.002),  # inside, nearest to the face: the penetration
+        ((0.104, 0.003), (-1, -1), 0.0),  # in the notch past b: behind the face's line, outside
         # inside, nearer the edge b -> c than the face: the inward distance to b -> c
-        ((0.085, 0.02), (-0.05 * 0.02 + 0.08 * 0.015) / math.hypot(0.05, 0.08)),
+        ((0.085, 0.02), (-1, -1), (-0.05 * 0.02 + 0.08 * 0.015) / math.hypot(0.05, 0.08)),
+        ((-0.004, 0.003), (-1, 1), 0.0),  # in the notch before a
+        # inside, nearer the edge c -> a: the inward distance to c -> a
+        ((0.015, 0.02), (-1, 1), (0.08 * 0.015 - 0.05 * 0.02) / math.hypot(0.05, 0.08)),
     ],
 )
-def test_overlap_is_the_depth_inside_the_master_triangle(node, overlap):
+def test_overlap_is_the_depth_inside_the_master_triangle(node, away, overlap):
     """Triangle a = (0, 0), b = (0.1, 0), c = (0.05, 0.08) with its face a -> b (solid
     above). A fragment corner (its own face pointing away) behind the face's line gets
     the penalty on that distance, and fmeta's overlap is how far it is inside the
-    triangle: the least inward distance to the three edges, zero outside."""
-    x = np.array([[0.0, 0.0], [0.1, 0.0], [0.05, 0.08], node, np.subtract(node, 1.0)])
+    triangle: the least inward distance to the three edges, zero outside. The corner's
+    face runs from it in the direction ``away``, turned so that it touches nothing else."""
+    x = np.array([[0.0, 0.0], [0.1, 0.0], [0.05, 0.08], node, np.add(node, away)])
     seg = C.Segments(np.array([[0, 1], [3, 4]]), np.array([[0, 1, 2], [3, 4, -1]]),
                      np.array([1, 1]), np.array([-1, -1]))
     s = Scene(x, seg, np.ones(5, np.int64), k=1.0e5, capture=0.021, ext_tol=0.005)
@@ -1027,7 +1031,7 @@ def no_tension_rebound(k, m, v0, zeta, dt):
 
 @pytest.mark.parametrize("heavy", [1.0, 1.0e5])
 def test_contact_damping_of_a_heavy_node_on_a_light_segment_uses_the_pair_mass(heavy):
-    """A free slave node of mass ``heavy * m_pair`` falls on a free segment whose two nodes
+    """A free slave node of mass ``heavy * 2 m`` falls on a free segment whose two nodes
     (mass m each) meet it at mid-length (contact-point mass 2 m, pair mass m_pair). The
     relative normal velocity rebounds like the no-tension spring-dashpot of the pair
     mass, the energy lost is the booked dissipation, and none is gained. A dashpot sized

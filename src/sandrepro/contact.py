@@ -1162,10 +1162,14 @@ def segment_contact_forces(
             by = ay + seg_geom[s, 3]
             ux = x[c, 0] - bx
             uy = x[c, 1] - by
-            ov = min(ov, (ux * (py - by) - uy * (px - bx)) / math.sqrt(ux * ux + uy * uy))
+            u2 = ux * ux + uy * uy
+            if u2 > 0.0:  # a collapsed edge tells nothing
+                ov = min(ov, (ux * (py - by) - uy * (px - bx)) / math.sqrt(u2))
             ux = ax - x[c, 0]
             uy = ay - x[c, 1]
-            ov = min(ov, (ux * (py - x[c, 1]) - uy * (px - x[c, 0])) / math.sqrt(ux * ux + uy * uy))
+            u2 = ux * ux + uy * uy
+            if u2 > 0.0:
+                ov = min(ov, (ux * (py - x[c, 1]) - uy * (px - x[c, 0])) / math.sqrt(u2))
         ov = max(ov, 0.0)
         if nci == seg_class[s]:
             pen_same = max(pen_same, pen)

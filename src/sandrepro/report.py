@@ -119,7 +119,8 @@ QUASI_STATIC_KE_IE = 0.05
 
 def _share_above(ds, var: str, i: int, limit: float) -> float:
     """Share of the finite history rows of case ``i`` where ``var`` exceeds ``limit``
-    (rows are equally spaced in travel, so it is a share of the travel)."""
+    (rows are equally spaced in travel, so it is a share of the travel reached; the
+    rows past a stopped run's end are NaN and do not count)."""
     if var not in ds:
         return float("nan")
     v = np.asarray(ds[var].values[i], dtype=float)
@@ -174,7 +175,7 @@ def diagnostics_table(datasets: Mapping) -> str:
     return md_table(["study", "case", "max energy error (-)", "max KE/IE (-)",
                      "median KE/IE (-)", f"travel share KE/IE > {QUASI_STATIC_KE_IE:g}",
                      "max penetration wheel (mm)", "rail (mm)",
-                     "fragment (mm)", "max overlap rail (mm)", "fragment (mm)",
+                     "fragment (mm)", "max overlap rail (mm)", "overlap fragment (mm)",
                      "travel reached (mm)", "fragments (end)",
                      "deleted share (end)", "wall time (s)"], rows)
 
