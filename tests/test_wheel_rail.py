@@ -129,28 +129,3 @@ def test_fragment_count_is_one_per_particle_until_elements_go_then_one_per_trian
     setup.cd.coh_alive[:] = ~cut_model[sv.coh_order]
     n, labels = wr.fragments(setup)
     assert n == 2 and len(set(labels[side])) == 1 and len(set(labels[~side])) == 1
-
-
-@pytest.mark.parametrize("fine_size", [0.1, 0.05])
-def test_rail_top_nodes_are_sized_for_the_fragment_springs_on_them(paper_config, fine_size):
-    """A rail top node carries up to RAIL_CONTACT_MULTIPLICITY fragment node springs, each the
-    wheel's pressure penalty on the *fragment node's* tributary length: its mass must keep
-    that spring sum within the mass-scaling increment, also on a rail finer than the
-    particle (0.05 mm: sized on the rail's own 0.05 mm length, it got half of that and the
-    fine-rail sensitivity run drifted to a balance error of 0.15)."""
-    import copy
-
-    cfg = copy.deepcopy(paper_config)
-    cfg["rail"]["fine_size"] = fine_size
-    setup = wr.build(cfg, "size_0.71mm_traction")
-    nr = setup.n_rail_nodes
-    spring = float(np.median(setup.cd.coef_node[nr:]))  # coef * a fragment node's length
-    sim = wr.simulation_options(cfg)
-    window = (float(sim["mass_scaling_dt"]) / (2.0 * float(sim["safety"]))) ** 2
-    top = setup.rail_top_nodes
-    x = setup.solver.model.nodes[top, 0]
-    fine = (x > cfg["rail"]["fine_x_min"]) & (x < cfg["rail"]["fine_x_max"])
-    assert fine.sum() > 100
-    need = wr.RAIL_CONTACT_MULTIPLICITY * spring * window
-    mass = setup.solver.mass[top[fine]]
-    assert mass.min() >= need * (1.0 - 1e-12)

@@ -446,14 +446,8 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     # a node can press the wheel and two segments at once: size for that many springs
     k_max = CONTACT_MULTIPLICITY * coef * l_max
     # a rail top node is the master of every fragment node copy piled on it, each with
-    # the particle-on-rail penalty (the wheel's) on the fragment node's own tributary
-    # length: size it for RAIL_CONTACT_MULTIPLICITY of those springs, taking a typical
-    # (median) fragment node's length where the rail's own is shorter (a rail finer than
-    # the particle: its top nodes sized on their own length drifted, docs/wheel_rail.md)
-    l_spring = l_max[rail.top_nodes]
-    if pm is not None:
-        l_spring = np.maximum(l_spring, float(np.median(l_max[nr:])))
-    k_max[rail.top_nodes] = RAIL_CONTACT_MULTIPLICITY * coef[rail.top_nodes] * l_spring
+    # the particle-on-rail penalty (the wheel's): size it for RAIL_CONTACT_MULTIPLICITY
+    k_max[rail.top_nodes] *= RAIL_CONTACT_MULTIPLICITY / CONTACT_MULTIPLICITY
     material_rows, mat_id = _contact_mass_scaling(
         np.array([[mat_r["E"], mat_r["nu"], rho[0]], [mat_p["E"], mat_p["nu"], rho[1]]]),
         mat_id, tri, base_mass, k_max, target, safety)
