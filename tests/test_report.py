@@ -174,7 +174,8 @@ def test_run_times_section_lists_every_run_and_the_totals(tmp_path):
 def test_sensitivity_section_from_the_run_files(tmp_path):
     base = RunSpec("size", "0.71mm", "traction", Curve(peak=0.10, peak_mm=70.0))
     half = dataclasses.replace(base, curve=Curve(peak=0.11, peak_mm=74.0), wall_time_s=246.0)
-    fine = dataclasses.replace(base, curve=Curve(peak=0.095, peak_mm=70.0, n_fragments=90))
+    fine = dataclasses.replace(base, curve=Curve(peak=0.095, peak_mm=70.0, n_fragments=90),
+                               energy_error=0.152)
     p0 = write_run(base, tmp_path / "base.nc")
     p1 = write_run(half, tmp_path / "half_speed.nc", seed=1)
     p2 = write_run(fine, tmp_path / "fine_rail.nc", seed=2)
@@ -192,6 +193,7 @@ def test_sensitivity_section_from_the_run_files(tmp_path):
     assert "`simulation.wheel_speed` = 10000.0" in rows["half_speed"]
     assert "| 100 |" in rows["base"] and "| 90 |" in rows["fine_rail"]
     assert "| 246 |" in rows["half_speed"]
+    assert "| 0.152 |" in rows["fine_rail"]  # its largest balance error, next to its peak
     assert f"moves by at most {abs(change):.1f} % (`half_speed`)" in text
     assert "No sensitivity runs" in report.sensitivity_section(None)
     # in the report

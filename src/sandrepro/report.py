@@ -307,14 +307,17 @@ def run_times_section(
 
 
 def run_summary(path: str | Path) -> dict:
-    """Peak mu, the wheel displacement of the peak, final fragment count, travel reached and
-    wall time of one run file (the raw history, not the study grid)."""
+    """Peak mu, the wheel displacement of the peak, final fragment count, travel reached,
+    largest |energy balance error| and wall time of one run file (the raw history, not the
+    study grid)."""
     import xarray as xr
 
     with xr.open_dataset(path) as ds:
         x = np.asarray(ds["wheel_displacement"].values, dtype=float)
         mu = np.asarray(ds["mu"].values, dtype=float)
         nf = np.asarray(ds["n_fragments"].values, dtype=float) if "n_fragments" in ds else None
+        err = (np.abs(np.asarray(ds["energy_balance_error"].values, dtype=float))
+               if "energy_balance_error" in ds else np.array([np.nan]))
         attrs = dict(ds.attrs)
     ok = np.isfinite(mu) & np.isfinite(x)
     i = int(np.argmax(np.where(ok, mu, -np.inf))) if ok.any() else None
@@ -326,6 +329,7 @@ def run_summary(path: str | Path) -> dict:
         "x_at_peak_mm": float(x[i]) if i is not None else float("nan"),
         "final_fragments": frags,
         "reached_mm": float(np.nanmax(x)) if np.isfinite(x).any() else float("nan"),
+        "max_energy_error": float(np.nanmax(err)) if np.isfinite(err).any() else float("nan"),
         "wall_time_s": _attr(attrs, "wall_time_s"),
     }
 
@@ -349,7 +353,7 @@ def sensitivity_section(sensitivity: Mapping | None) -> str:
     base = run_summary(sensitivity["base"])
     rows = [("base", _settings(None), _g(base["peak_mu"]), _g(base["x_at_peak_mm"], 4),
              _g(base["final_fragments"], 4), "", "", _g(base["reached_mm"], 4),
-             _g(base["wall_time_s"], 4))]
+             _g(base["max_energy_error"]), _g(base["wall_time_s"], 4))]
     changes = {}
     for name, v in sensitivity["variants"].items():
         r = run_summary(v["path"])
@@ -359,10 +363,10 @@ def sensitivity_section(sensitivity: Mapping | None) -> str:
                      _g(r["final_fragments"], 4),
                      f"{100 * rel:+.1f} %" if np.isfinite(rel) else "n/a",
                      _g(r["x_at_peak_mm"] - base["x_at_peak_mm"], 3), _g(r["reached_mm"], 4),
-                     _g(r["wall_time_s"], 4)))
+                     _g(r["max_energy_error"]), _g(r["wall_time_s"], 4)))
     table = md_table(["run", "settings", "peak mu (-)", "x at peak (mm)", "fragments (end)",
                       "change of peak", "shift of peak (mm)", "travel reached (mm)",
-                      "wall time (s)"], rows)
+                      "max energy error (-)", "wall time (s)"], rows)
     finite = {k: v for k, v in changes.items() if np.isfinite(v)}
     head = f"Case `{sensitivity.get('case', base['case'])}`."
     if finite:
