@@ -97,20 +97,22 @@ def thresholds_table(thresholds: Mapping[str, float]) -> str:
     return md_table(["threshold", "value"], [(f"`{k}`", _g(v, 4)) for k, v in thresholds.items()])
 
 
-def _max(ds, var: str, i: int, absolute: bool = False) -> float:
+def _finite(ds, var: str, i: int) -> np.ndarray:
+    """The finite history values of ``var`` for case ``i``, in order (none if absent)."""
     if var not in ds:
-        return float("nan")
+        return np.empty(0)
     v = np.asarray(ds[var].values[i], dtype=float)
-    if absolute:
-        v = np.abs(v)
-    return float(np.nanmax(v)) if np.isfinite(v).any() else float("nan")
+    return v[np.isfinite(v)]
+
+
+def _max(ds, var: str, i: int, absolute: bool = False) -> float:
+    v = _finite(ds, var, i)
+    return float(np.max(np.abs(v) if absolute else v)) if v.size else float("nan")
 
 
 def _median(ds, var: str, i: int) -> float:
-    if var not in ds:
-        return float("nan")
-    v = np.asarray(ds[var].values[i], dtype=float)
-    return float(np.nanmedian(v)) if np.isfinite(v).any() else float("nan")
+    v = _finite(ds, var, i)
+    return float(np.median(v)) if v.size else float("nan")
 
 
 #: The issue's quasi-static bound on the kinetic over internal energy of particle and rail.
@@ -121,19 +123,13 @@ def _share_above(ds, var: str, i: int, limit: float) -> float:
     """Share of the finite history rows of case ``i`` where ``var`` exceeds ``limit``
     (rows are equally spaced in travel, so it is a share of the travel reached; the
     rows past a stopped run's end are NaN and do not count)."""
-    if var not in ds:
-        return float("nan")
-    v = np.asarray(ds[var].values[i], dtype=float)
-    v = v[np.isfinite(v)]
+    v = _finite(ds, var, i)
     return float(np.mean(v > limit)) if v.size else float("nan")
 
 
 def _last(ds, var: str, i: int) -> float:
-    if var not in ds:
-        return float("nan")
-    v = np.asarray(ds[var].values[i], dtype=float)
-    ok = np.flatnonzero(np.isfinite(v))
-    return float(v[ok[-1]]) if ok.size else float("nan")
+    v = _finite(ds, var, i)
+    return float(v[-1]) if v.size else float("nan")
 
 
 def diagnostics_rows(datasets: Mapping) -> list[tuple]:
