@@ -270,7 +270,7 @@ def write_runs(specs: list[RunSpec], directory: Path) -> dict[str, list[Path]]:
 
 
 def case_info(specs: list[RunSpec]) -> dict[str, dict]:
-    """Particle axes and counts by case name, as :func:`sandrepro.datasets.case_info` gives."""
+    """Particle axes and counts by case name, as :func:`sandrepro.analysis.datasets.case_info` gives."""
     axes = {"1to1": (1.0, 1.0), "2to1": (1.36, 0.68), "3to1": (1.8, 0.6), "4to1": (2.0, 0.5)}
     number = {"case1": 2.0, "case2": 1.0, "case3": 0.71}
     out = {}

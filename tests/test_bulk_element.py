@@ -9,8 +9,8 @@ import numba
 import numpy as np
 import pytest
 
-from sandrepro import bulk_kernels as bk
-from sandrepro.mesh import mesh_ellipse
+from sandrepro.elements import triangle as bk
+from sandrepro.geometry.meshing import mesh_ellipse
 from sandrepro.verify import bulk as vb
 
 E, NU, RHO = 63000.0, 0.22, 2.5e-9

@@ -24,7 +24,7 @@ from robustness_helpers import (
     write_tiny_config,
 )
 
-from sandrepro import checkpoint as ckpt
+from sandrepro.io import checkpoint as ckpt
 
 
 @pytest.fixture(scope="module")
@@ -168,7 +168,7 @@ def test_sigterm_writes_a_checkpoint_and_the_rerun_finishes_the_same(tiny, refer
 def test_interrupted_in_process_run_resumes_bit_identically(tiny, reference):
     from sandrepro import config as cfg
     from sandrepro import wheel_rail as wr
-    from sandrepro.outputs import write_netcdf
+    from sandrepro.solver.history import write_netcdf
 
     ref, _ = reference
     config = cfg.load(tiny / "tiny.yaml")

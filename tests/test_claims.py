@@ -8,8 +8,8 @@ import pytest
 import xarray as xr
 from synthetic_runs import case_info, paper_like_specs, write_runs
 
-from sandrepro import claims
-from sandrepro.datasets import read_case, study_dataset
+from sandrepro.analysis import claims as claims
+from sandrepro.analysis.datasets import read_case, study_dataset
 
 
 def build(specs, directory):

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from sandrepro import verify
-from sandrepro.cohesive_insertion import cohesive_normals, insert_cohesive
-from sandrepro.cohesive_kernels import cohesive_forces, cohesive_stiffness_dt
-from sandrepro.cohesive_law import mixed_mode_openings, params_array
+from sandrepro.elements.cohesive import cohesive_forces, cohesive_stiffness_dt
+from sandrepro.geometry.cohesive_insertion import cohesive_normals, insert_cohesive
+from sandrepro.materials.traction_separation import mixed_mode_openings, params_array
 from sandrepro.verify.cohesive import drive_opening_path
 
 P = params_array()

@@ -5,8 +5,8 @@ import time
 import numpy as np
 import pytest
 
-from sandrepro.cohesive_insertion import cohesive_normals, insert_cohesive
-from sandrepro.mesh import ParticleSpec, mesh_ellipse, mesh_particles, particle_centres
+from sandrepro.geometry.cohesive_insertion import cohesive_normals, insert_cohesive
+from sandrepro.geometry.meshing import ParticleSpec, mesh_ellipse, mesh_particles, particle_centres
 
 
 @pytest.fixture(scope="module")

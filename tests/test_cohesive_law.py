@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from sandrepro.cohesive_law import (
+from sandrepro.materials.traction_separation import (
     PAPER_PARAMETERS,
     damage_from_history,
     dissipated_energy_density,

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from sandrepro import contact as C
-from sandrepro.cohesive_insertion import insert_cohesive
+from sandrepro.geometry.cohesive_insertion import insert_cohesive
 
 ON, MU = C.default_class_tables(0.5)
 
@@ -673,7 +673,7 @@ def test_glue_groups_join_copies_through_intact_elements_only():
 
 
 def test_particle_segments_have_the_solid_on_their_left():
-    from sandrepro.mesh import mesh_ellipse
+    from sandrepro.geometry.meshing import mesh_ellipse
 
     nodes, tri = mesh_ellipse(0.71, 0.71, 0.1)
     mesh = insert_cohesive(nodes, tri)
@@ -690,7 +690,7 @@ def test_particle_segments_have_the_solid_on_their_left():
 def test_jittered_fragmented_particle_on_the_rail_shows_only_jitter_sized_penetration():
     """All cohesive elements deleted, nodes jittered by 5e-4 mm, particle pressed 1e-3 mm
     into the rail: no spurious deep contacts at fragment corners or thin triangles."""
-    from sandrepro.mesh import mesh_ellipse
+    from sandrepro.geometry.meshing import mesh_ellipse
 
     rng = np.random.default_rng(4)
     nodes, tri = mesh_ellipse(1.0, 1.0, 0.1, center=(0.0, 0.5))

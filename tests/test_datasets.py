@@ -8,7 +8,7 @@ import xarray as xr
 from synthetic_runs import Curve, RunSpec, case_info, paper_like_specs, write_run
 
 import sandrepro
-from sandrepro import datasets
+from sandrepro.analysis import datasets as datasets
 
 
 def _size_specs():

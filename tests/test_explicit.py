@@ -6,9 +6,9 @@ import numba
 import numpy as np
 import pytest
 
-from sandrepro.cohesive_insertion import insert_cohesive
-from sandrepro.explicit import ACC_N_DELETED, DEFAULT_SAFETY, Model, RigidPlane, Solver
-from sandrepro.mesh import mesh_ellipse
+from sandrepro.geometry.cohesive_insertion import insert_cohesive
+from sandrepro.geometry.meshing import mesh_ellipse
+from sandrepro.solver.explicit import ACC_N_DELETED, DEFAULT_SAFETY, Model, RigidPlane, Solver
 from sandrepro.verify import bulk as vb
 
 QUARTZ = np.array([[63000.0, 0.22, 2.5e-9]])

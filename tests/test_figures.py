@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from synthetic_runs import RunSpec, case_info, paper_like_specs, write_runs
 
-from sandrepro.datasets import read_case, select_operation, study_dataset
+from sandrepro.analysis.datasets import read_case, select_operation, study_dataset
 from sandrepro.figures import (
     fig01_model,
     fig02_cohesive_law,
@@ -46,7 +46,7 @@ def _fake_rail():
 def _draw(name, data, paper_config, outputs):
     sets, runs = data
     if name == "fig01":
-        from sandrepro.case_meshes import case_particle_mesh
+        from sandrepro.geometry.case_layout import case_particle_mesh
 
         mesh = case_particle_mesh(paper_config, "size_1.00mm_traction")
         fig01_model.draw(paper_config, mesh, outputs, rail_mesh=_fake_rail())
@@ -100,7 +100,7 @@ def test_history_figures_draw_with_cases_missing(data, tmp_path):
 
 
 def test_fig02_curves_come_from_the_cohesive_law(paper_config):
-    from sandrepro.cohesive_law import mixed_mode_openings
+    from sandrepro.materials.traction_separation import mixed_mode_openings
 
     c = paper_config["cohesive"]
     mode1 = fig02_cohesive_law.radial_path(c, 1.0, 0.0, n=4000)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from sandrepro.case_meshes import case_particle_mesh, rail_mesh
-from sandrepro.mesh_io import read_abaqus, read_particle_mesh, write_mesh
+from sandrepro.geometry.case_layout import case_particle_mesh, rail_mesh
+from sandrepro.io.mesh_files import read_abaqus, read_particle_mesh, write_mesh
 
 
 @pytest.fixture(scope="module")

@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from sandrepro.case_meshes import (
+from sandrepro.geometry.case_layout import (
     MULTI_PARTICLE_TOTALS,
     TABLE3,
     case_particle_mesh,
     rail_mesh,
     single_particle_mesh,
 )
-from sandrepro.mesh import ParticleSpec
+from sandrepro.geometry.meshing import ParticleSpec
 
 COUNT_TOLERANCE = 0.05  # the bound on |ours / paper - 1|
 

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from sandrepro.cohesive_insertion import insert_cohesive
-from sandrepro.explicit import Model, RigidPlane, Solver
-from sandrepro.mesh import mesh_ellipse
-from sandrepro.outputs import snapshots_dataset, write_netcdf, write_vtu
+from sandrepro.geometry.cohesive_insertion import insert_cohesive
+from sandrepro.geometry.meshing import mesh_ellipse
+from sandrepro.solver.explicit import Model, RigidPlane, Solver
+from sandrepro.solver.history import snapshots_dataset, write_netcdf, write_vtu
 
 
 @pytest.fixture(scope="module")

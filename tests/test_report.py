@@ -10,8 +10,8 @@ import pytest
 import xarray as xr
 from synthetic_runs import Curve, RunSpec, case_info, paper_like_specs, write_run, write_runs
 
-from sandrepro import claims, report
-from sandrepro.datasets import study_dataset
+from sandrepro.analysis import claims, report
+from sandrepro.analysis.datasets import study_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
 

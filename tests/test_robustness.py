@@ -14,6 +14,7 @@ import pytest
 from robustness_helpers import CASE, command, open_run, run_cli, sandrepro, write_tiny_config
 
 from sandrepro import wheel_rail as wr
+from sandrepro.wheel_rail import run_loop
 
 #: A step inside the rolling phase of the tiny case (its preload takes about 8,700
 #: steps, its rows come every 292 steps) and not on a history row.
@@ -59,7 +60,7 @@ def _inject(monkeypatch, at_step, action):
         action(setup, st, ws)
         return done + more, reached
 
-    monkeypatch.setattr(wr, "advance", advance)
+    monkeypatch.setattr(run_loop, "advance", advance)
 
 
 def _run_failing(tiny, tiny_config, name):
@@ -173,7 +174,7 @@ def test_resource_estimate_and_warnings(tiny_config):
 def test_netcdf_written_half_way_leaves_no_file(tmp_path, monkeypatch):
     import xarray as xr
 
-    from sandrepro.outputs import write_netcdf
+    from sandrepro.solver.history import write_netcdf
 
     ds = xr.Dataset({"a": ("t", np.arange(3.0))})
 

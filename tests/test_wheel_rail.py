@@ -70,7 +70,7 @@ def test_wheel_contact_penetration_is_a_small_fraction_of_the_element(settled):
 
 @pytest.mark.parametrize("operation", ["traction", "braking"])
 def test_short_run_without_particle_has_no_adhesion(operation, tmp_path):
-    from sandrepro.outputs import write_netcdf
+    from sandrepro.solver.history import write_netcdf
 
     cfg = _config({**COARSE, "wheel.travel": 1.0, "simulation.output_interval": 0.25,
                    "simulation.wheel_speed": 40000.0})

@@ -4,3 +4,6 @@ Units throughout: mm, N, MPa, tonne, s; energies in mJ (N mm).
 """
 
 __version__ = "0.1.0"
+
+# before any kernel is decorated: numba's cache keyed on the whole package's source
+from sandrepro import numba_cache as _numba_cache  # noqa: E402, F401

@@ -43,17 +43,18 @@ import time
 import numba
 import numpy as np
 
-from . import wheel_rail as wr
-from .explicit import ACC_TIME
+from sandrepro import wheel_rail as wr
+from sandrepro.solver.explicit import ACC_TIME
+from sandrepro.wheel_rail import stepping
 
 DEFAULT_STEPS = 2000
 
 
 def build_problem(diameter: float = 10.0, size: float = 0.1, speed: float = 1000.0):
     """Model of the benchmark disc; returns ``(model, mesh)``."""
-    from .cohesive_insertion import insert_cohesive
-    from .explicit import Model
-    from .mesh import mesh_ellipse
+    from sandrepro.geometry.cohesive_insertion import insert_cohesive
+    from sandrepro.geometry.meshing import mesh_ellipse
+    from sandrepro.solver.explicit import Model
 
     nodes, tri = mesh_ellipse(diameter, diameter, size, boundary_seed_factor=1.0)
     mesh = insert_cohesive(nodes, tri)
@@ -89,8 +90,8 @@ def profile_parts(solver, st, n: int = 50) -> dict:
     owned triangles minus their bulk forces, plus the update of the other nodes;
     ``cohesive``: all cohesive elements. Works on copies: ``st`` is not changed.
     """
-    from . import bulk_kernels as bk
-    from .explicit import _cohesive, _kick_drift_nodes
+    from sandrepro.elements import triangle as bk
+    from sandrepro.solver.explicit import _cohesive, _kick_drift_nodes
 
     b = solver.bulk
     x, v = st.x.copy(), st.v.copy()
@@ -131,7 +132,7 @@ def run_benchmark(steps: int = DEFAULT_STEPS, threads: list[int] | None = None) 
     """Run the solver benchmark; returns a JSON-ready dict."""
     import numba
 
-    from .explicit import ACC_N_DELETED, Solver
+    from sandrepro.solver.explicit import ACC_N_DELETED, Solver
 
     threads = threads or [1, 2]
     t0 = time.perf_counter()
@@ -224,7 +225,7 @@ def case_config(config: dict, start: float = DEFAULT_START,
     by the same distance (same length, so the same element count as the paper case);
     ``wheel.travel = travel`` (mm).
     """
-    from .config import validate
+    from sandrepro.config import validate
 
     cfg = copy.deepcopy(config)
     shift = float(start) - float(cfg["particles"]["start"])
@@ -239,8 +240,8 @@ def case_config(config: dict, start: float = DEFAULT_START,
 def _contact_calls(n, rebuild, dt, st, acc, ws, wp, cd, mass):
     """Call the step's contact routine ``n`` times (rebuilding the pairs if ``rebuild``)."""
     for _ in range(n):
-        ws[wr.W_P_REBUILD] = 1.0 if rebuild else 0.0
-        wr.finish_step(dt, st, acc, ws, wp, cd, mass)
+        ws[stepping.W_P_REBUILD] = 1.0 if rebuild else 0.0
+        stepping.finish_step(dt, st, acc, ws, wp, cd, mass)
 
 
 def _copies(setup, st, ws):
@@ -290,7 +291,7 @@ def run_case_benchmark(case: str = DEFAULT_CASE, travel: float = DEFAULT_TRAVEL,
     start : mm, where the particle is placed for the stretch (:func:`case_config`).
     threads : numba threads (default: the current setting, as ``sandrepro run``).
     """
-    from .config import default_config_path, load
+    from sandrepro.config import default_config_path, load
 
     if config is None:
         config = load(default_config_path())
@@ -319,7 +320,7 @@ def run_case_benchmark(case: str = DEFAULT_CASE, travel: float = DEFAULT_TRAVEL,
     pre = wr.settle_preload(setup, st, ws)
     t_pre = time.perf_counter() - t0
     n_pre = st.step
-    rebuilds = float(ws[wr.W_REBUILDS])
+    rebuilds = float(ws[stepping.W_REBUILDS])
     t_c, t_b = time_contact(setup, st, ws)
     contact_pre = n_pre * t_c + rebuilds * t_b
     speed = setup.wp.speed
@@ -329,28 +330,28 @@ def run_case_benchmark(case: str = DEFAULT_CASE, travel: float = DEFAULT_TRAVEL,
     contact_roll = 0.0
     done = False
     while not done:
-        s0, n0, r0 = float(ws[wr.W_S]), st.step, float(ws[wr.W_REBUILDS])
+        s0, n0, r0 = float(ws[stepping.W_S]), st.step, float(ws[stepping.W_REBUILDS])
         t0 = time.perf_counter()
         _, done = wr.advance(setup, st, ws, per_chunk, travel_end=travel)
         wall = time.perf_counter() - t0
         if not (np.isfinite(st.x).all() and np.isfinite(ws).all()):
             raise FloatingPointError(f"non-finite state at step {st.step}, travel "
-                                     f"{ws[wr.W_S]:.3f} mm")
+                                     f"{ws[stepping.W_S]:.3f} mm")
         steps = st.step - n0
         t_c, t_b = time_contact(setup, st, ws)
-        contact = steps * t_c + (float(ws[wr.W_REBUILDS]) - r0) * t_b
+        contact = steps * t_c + (float(ws[stepping.W_REBUILDS]) - r0) * t_b
         t_roll += wall
         contact_roll += contact
         chunks.append({
-            "travel_mm": round(float(ws[wr.W_S]), 4),
+            "travel_mm": round(float(ws[stepping.W_S]), 4),
             "steps": int(steps),
             "steps_per_s": steps / wall,
             "contact_share": min(1.0, contact / wall),
             "contact_us_per_call": 1e6 * t_c,
-            "rebuilds": int(float(ws[wr.W_REBUILDS]) - r0),
+            "rebuilds": int(float(ws[stepping.W_REBUILDS]) - r0),
             "deleted_cohesive": int(st.deleted.sum()),
         })
-        if s0 >= float(ws[wr.W_S]) and steps == 0:
+        if s0 >= float(ws[stepping.W_S]) and steps == 0:
             break
     n_roll = st.step - n_pre
     roll_rate = n_roll / t_roll

@@ -16,7 +16,7 @@ import signal
 import sys
 from pathlib import Path
 
-from . import __version__
+from sandrepro import __version__
 
 
 class UserError(Exception):
@@ -24,7 +24,7 @@ class UserError(Exception):
 
 
 def _load_config(path: str | None) -> dict:
-    from . import config as cfg
+    from sandrepro import config as cfg
 
     return cfg.load(Path(path) if path else _default_config())
 
@@ -33,13 +33,13 @@ def _default_config() -> Path:
     here = Path("config/config.yaml")
     if here.is_file():
         return here
-    from .config import default_config_path
+    from sandrepro.config import default_config_path
 
     return default_config_path()
 
 
 def _mesh_summary(mesh) -> dict:
-    from .cohesive_insertion import CohesiveMesh
+    from sandrepro.geometry.cohesive_insertion import CohesiveMesh
 
     out = {"n_triangles": mesh.n_triangles, "n_nodes": mesh.n_nodes}
     if isinstance(mesh, CohesiveMesh):
@@ -65,7 +65,7 @@ def _check_writable(path: Path) -> None:
 
 
 def _emit_mesh(mesh, args, config: dict | None) -> int:
-    from .mesh_io import write_mesh
+    from sandrepro.io.mesh_files import write_mesh
 
     if args.output:
         out = Path(args.output)
@@ -86,7 +86,7 @@ def _emit_mesh(mesh, args, config: dict | None) -> int:
 
 
 def cmd_cases(args) -> int:
-    from .config import cases
+    from sandrepro.config import cases
 
     config = _load_config(args.config)
     for name, case in cases(config).items():
@@ -100,8 +100,8 @@ def cmd_cases(args) -> int:
 
 
 def cmd_mesh(args) -> int:
-    from .case_meshes import case_particle_mesh, rail_mesh, single_particle_mesh
-    from .mesh import ParticleSpec
+    from sandrepro.geometry.case_layout import case_particle_mesh, rail_mesh, single_particle_mesh
+    from sandrepro.geometry.meshing import ParticleSpec
 
     config = _load_config(args.config)
     if args.what == "particle":
@@ -124,7 +124,7 @@ def cmd_mesh(args) -> int:
             config = dict(config, mesh=dict(config["mesh"], element_size=args.size))
         mesh = single_particle_mesh(config, spec)
     elif args.what == "case":
-        from .config import get_case
+        from sandrepro.config import get_case
 
         mesh = case_particle_mesh(config, get_case(config, args.name))
     else:
@@ -155,7 +155,7 @@ def apply_overrides(config: dict, items: list[str]) -> dict:
     """
     import copy
 
-    from . import config as cfg
+    from sandrepro import config as cfg
 
     out = copy.deepcopy(config)
     for item in items:
@@ -191,7 +191,7 @@ def _read_case_mesh(path: str):
     import contextlib
     import io
 
-    from .mesh_io import read_particle_mesh
+    from sandrepro.io.mesh_files import read_particle_mesh
 
     if not Path(path).is_file():
         raise UserError(f"mesh file {path} not found")
@@ -242,10 +242,10 @@ class _StopFlag:
 
 
 def cmd_run(args) -> int:
-    from . import checkpoint as ckpt
-    from . import wheel_rail
-    from .config import get_case
-    from .outputs import write_netcdf
+    from sandrepro import wheel_rail
+    from sandrepro.config import get_case
+    from sandrepro.io import checkpoint as ckpt
+    from sandrepro.solver.history import write_netcdf
 
     config = apply_overrides(_load_config(args.config), args.set or [])
     case = get_case(config, args.case)
@@ -322,7 +322,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_verify(args) -> int:
-    from . import verify
+    from sandrepro import verify
 
     try:
         return verify.main(args.names, args.set or [], args.json)
@@ -331,7 +331,7 @@ def cmd_verify(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from . import bench
+    from sandrepro import bench
 
     config = _load_config(args.config) if args.which == "case" else None
     return bench.main(args.which, as_json=args.json, steps=args.steps, threads=args.threads,
@@ -403,7 +403,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .config import ConfigError
+    from sandrepro.config import ConfigError
 
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import yaml
 
-from .mesh import ParticleSpec
+from sandrepro.geometry.meshing import ParticleSpec
 
 
 class ConfigError(ValueError):

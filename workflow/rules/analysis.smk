@@ -1,8 +1,8 @@
 # Analysis: study datasets, claims, paper figures 1, 2, 4-8, 10-12 and the report.
 # Needs the simulation rule (simulate.smk) that writes results/runs/{case}.nc.
 
-from sandrepro.datasets import case_info as _case_info
-from sandrepro.datasets import hash_config as _hash_config
+from sandrepro.analysis.datasets import case_info as _case_info
+from sandrepro.analysis.datasets import hash_config as _hash_config
 
 #: Where the simulation stage writes one run file per case (docs/run_output.md).
 RUN_FILE = "results/runs/{case}.nc"

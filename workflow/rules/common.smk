@@ -6,7 +6,7 @@ from pathlib import Path
 from snakemake.utils import validate
 
 from sandrepro import config as sandrepro_config
-from sandrepro.case_meshes import configured_particles
+from sandrepro.geometry.case_layout import configured_particles
 
 try:
     sandrepro_config.validate(config)

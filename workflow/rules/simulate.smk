@@ -2,7 +2,7 @@
 
 
 # Analysis-only blocks stay out of the runs' config, so editing them reruns no simulation
-# (the checkpoints ignore the same blocks: sandrepro.checkpoint.NEUTRAL_BLOCKS).
+# (the checkpoints ignore the same blocks: sandrepro.io.checkpoint.NEUTRAL_BLOCKS).
 RUN_CONFIG_EXCLUDES = ("sensitivity",)
 
 

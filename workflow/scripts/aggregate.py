@@ -1,7 +1,7 @@
 """Rule aggregate: the run files of one study on a common displacement grid (netCDF)."""
 
-from sandrepro.datasets import study_dataset, write_dataset
-from sandrepro.workflow_io import rule_log
+from sandrepro.analysis.datasets import study_dataset, write_dataset
+from sandrepro.io.atomic import rule_log
 
 snakemake = snakemake  # noqa: F821  (injected by Snakemake)
 

@@ -1,8 +1,8 @@
 """Rule claims: the paper's nine claims evaluated on the study datasets (JSON)."""
 
-from sandrepro.claims import evaluate_claims
-from sandrepro.datasets import read_dataset
-from sandrepro.workflow_io import rule_log, write_json
+from sandrepro.analysis.claims import evaluate_claims
+from sandrepro.analysis.datasets import read_dataset
+from sandrepro.io.atomic import rule_log, write_json
 
 snakemake = snakemake  # noqa: F821  (injected by Snakemake)
 

@@ -7,8 +7,8 @@ Figs. 1 and 2 take config blocks through ``params``.
 
 from pathlib import Path
 
-from sandrepro.datasets import read_case, read_dataset
-from sandrepro.workflow_io import rule_log
+from sandrepro.analysis.datasets import read_case, read_dataset
+from sandrepro.io.atomic import rule_log
 
 snakemake = snakemake  # noqa: F821  (injected by Snakemake)
 
@@ -17,9 +17,9 @@ with rule_log(snakemake.log[0]):
     outputs = [snakemake.output.png, snakemake.output.pdf]
     inp = snakemake.input
     if name == "fig01":
-        from sandrepro.case_meshes import rail_mesh
+        from sandrepro.geometry.case_layout import rail_mesh
         from sandrepro.figures import fig01_model
-        from sandrepro.mesh_io import read_particle_mesh
+        from sandrepro.io.mesh_files import read_particle_mesh
 
         config = snakemake.params.config
         fig01_model.draw(config, read_particle_mesh(inp.mesh), outputs,

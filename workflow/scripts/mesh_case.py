@@ -1,8 +1,8 @@
 """Rule mesh_case: the particles of one case, placed on the rail (VTU and Abaqus .inp)."""
 
-from sandrepro.case_meshes import case_particle_mesh
-from sandrepro.mesh_io import write_mesh
-from sandrepro.workflow_io import atomic_path, rule_log, write_json
+from sandrepro.geometry.case_layout import case_particle_mesh
+from sandrepro.io.mesh_files import write_mesh
+from sandrepro.io.atomic import atomic_path, rule_log, write_json
 
 snakemake = snakemake  # noqa: F821  (injected by Snakemake)
 

@@ -1,8 +1,8 @@
 """Rule mesh_rail: the graded rail mesh."""
 
-from sandrepro.case_meshes import rail_mesh
-from sandrepro.mesh_io import write_mesh
-from sandrepro.workflow_io import atomic_path, rule_log, write_json
+from sandrepro.geometry.case_layout import rail_mesh
+from sandrepro.io.mesh_files import write_mesh
+from sandrepro.io.atomic import atomic_path, rule_log, write_json
 
 snakemake = snakemake  # noqa: F821  (injected by Snakemake)
 

@@ -2,9 +2,9 @@
 
 import json
 
-from sandrepro.datasets import read_dataset
-from sandrepro.report import build_report
-from sandrepro.workflow_io import rule_log
+from sandrepro.analysis.datasets import read_dataset
+from sandrepro.analysis.report import build_report
+from sandrepro.io.atomic import rule_log
 
 snakemake = snakemake  # noqa: F821  (injected by Snakemake)
 

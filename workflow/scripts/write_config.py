@@ -3,7 +3,7 @@
 import yaml
 
 from sandrepro.config import validate
-from sandrepro.workflow_io import atomic_path, rule_log
+from sandrepro.io.atomic import atomic_path, rule_log
 
 snakemake = snakemake  # noqa: F821  (injected by Snakemake)
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import paper_style, save
+from sandrepro.figures import paper_style, save
 
 #: Half-width (mm) of the inset around the particle(s), beyond their own extent.
 INSET_MARGIN_MM = 1.5
@@ -34,11 +34,11 @@ def draw(config: dict, particle_mesh, outputs: list[str | Path], rail_mesh=None)
         Validated config (``wheel``, ``rail``, ``particles`` blocks are used).
     particle_mesh : CohesiveMesh-like
         ``.nodes`` (n, 2) mm and ``.triangles`` (m, 3) of the particle(s) at their start
-        (:func:`sandrepro.case_meshes.case_particle_mesh`).
+        (:func:`sandrepro.geometry.case_layout.case_particle_mesh`).
     outputs : list of path
         Files to write (``.png``, ``.pdf``).
     rail_mesh : RailMesh-like, optional
-        ``.nodes``, ``.triangles`` of the rail (:func:`sandrepro.case_meshes.rail_mesh`).
+        ``.nodes``, ``.triangles`` of the rail (:func:`sandrepro.geometry.case_layout.rail_mesh`).
     """
     from matplotlib.collections import PolyCollection
     from matplotlib.patches import Circle, Rectangle

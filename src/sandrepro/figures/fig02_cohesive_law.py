@@ -1,4 +1,4 @@
-"""Fig. 2: the cohesive law as our code computes it (:mod:`sandrepro.cohesive_law`).
+"""Fig. 2: the cohesive law as our code computes it (:mod:`sandrepro.materials.traction_separation`).
 
 (a) bilinear traction-separation curves along radial opening paths: pure mode I, pure
 mode II and a mixed mode, each labelled with the area under it (the fracture energy the
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import paper_style, save
+from sandrepro.figures import paper_style, save
 
 #: Mode mix beta = |d_s| / d_n of the mixed-mode path drawn in panel (a).
 MIXED_BETA = 1.0
@@ -36,7 +36,7 @@ def radial_path(cohesive: dict, cos_: float, sin_: float, n: int = 600,
     trapezoidal area under ``t_m(d_m)``) and the law's ``d_m0``, ``d_mf`` (mm), ``g_c``
     (N/mm).
     """
-    from ..cohesive_law import mixed_mode_openings, traction
+    from sandrepro.materials.traction_separation import mixed_mode_openings, traction
 
     args = _law_args(cohesive)
     _, d_m0, d_mf, g_c, _ = mixed_mode_openings(cos_, sin_, *args)
@@ -65,7 +65,7 @@ def envelope(cohesive: dict, n: int = 181) -> dict[str, np.ndarray]:
     Returns ``t_n``, ``t_s`` (onset tractions, MPa), ``b`` (energy mode ratio, -),
     ``g_c`` (N/mm), ``theta`` (opening-path angle, rad).
     """
-    from ..cohesive_law import mixed_mode_openings
+    from sandrepro.materials.traction_separation import mixed_mode_openings
 
     args = _law_args(cohesive)
     k_n, k_s = args[0], args[1]

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import paper_style, save
+from sandrepro.figures import paper_style, save
 
 
 def draw(meshes: list[tuple[str, object, int | None]], outputs: list[str | Path]) -> None:

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import paper_style, save
-from .histories import display_label
-from .snapshots import snapshot_panels
+from sandrepro.figures import paper_style, save
+from sandrepro.figures.histories import display_label
+from sandrepro.figures.snapshots import snapshot_panels
 
 #: Height over width of each snapshot view (-).
 PANEL_ASPECT = 0.42
@@ -23,7 +23,7 @@ def draw(traction_case, braking_case, outputs: list[str | Path],
     Parameters
     ----------
     traction_case, braking_case : xarray.Dataset or None
-        Run files (:func:`sandrepro.datasets.read_case`) with snapshots; None draws an
+        Run files (:func:`sandrepro.analysis.datasets.read_case`) with snapshots; None draws an
         empty column.
     outputs : list of path
         Files to write (``.png``, ``.pdf``).

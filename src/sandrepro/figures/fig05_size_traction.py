@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..claims import PAPER_PER_FRAGMENT_PEAK
-from .histories import draw_study
+from sandrepro.analysis.claims import PAPER_PER_FRAGMENT_PEAK
+from sandrepro.figures.histories import draw_study
 
 
 def draw(size_ds, outputs: list[str | Path]) -> None:
@@ -14,7 +14,7 @@ def draw(size_ds, outputs: list[str | Path]) -> None:
     Parameters
     ----------
     size_ds : xarray.Dataset
-        Study dataset of the ``size`` study (:func:`sandrepro.datasets.study_dataset`).
+        Study dataset of the ``size`` study (:func:`sandrepro.analysis.datasets.study_dataset`).
     outputs : list of path
         Files to write (``.png``, ``.pdf``).
     """

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .histories import draw_study
+from sandrepro.figures.histories import draw_study
 
 
 def draw(shape_ds, outputs: list[str | Path]) -> None:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import paper_style, save
-from .snapshots import snapshot_panels
+from sandrepro.figures import paper_style, save
+from sandrepro.figures.snapshots import snapshot_panels
 
 #: Height over width of each snapshot view (-).
 PANEL_ASPECT = 0.22

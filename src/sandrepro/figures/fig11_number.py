@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..datasets import NORMALISED_VARIABLE, select_operation
-from . import paper_style, save
-from .histories import YLABEL, YLABEL_NORM, finish_panel, plot_histories
+from sandrepro.analysis.datasets import NORMALISED_VARIABLE, select_operation
+from sandrepro.figures import paper_style, save
+from sandrepro.figures.histories import YLABEL, YLABEL_NORM, finish_panel, plot_histories
 
 
 def draw(number_ds, outputs: list[str | Path]) -> None:

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..datasets import fraction_ahead, has_snapshots, snapshot_fragments
-from . import paper_style, save
+from sandrepro.analysis.datasets import fraction_ahead, has_snapshots, snapshot_fragments
+from sandrepro.figures import paper_style, save
 
 
 def draw(cases: list[tuple[str, object]], outputs: list[str | Path]) -> None:

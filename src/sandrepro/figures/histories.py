@@ -2,14 +2,14 @@
 
 Paper layout: wheel displacement (mm) on x; panel (a) the adhesion enhancement mu, panel (b)
 the normalised enhancement (mu over the case's final fragment count, the paper's
-normalisation). The curves come from a study dataset (:mod:`sandrepro.datasets`).
+normalisation). The curves come from a study dataset (:mod:`sandrepro.analysis.datasets`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..datasets import NORMALISED_VARIABLE, select_operation
+from sandrepro.analysis.datasets import NORMALISED_VARIABLE, select_operation
 
 YLABEL = "Adhesion enhancement (-)"
 YLABEL_NORM = "Normalised adhesion enhancement (-)"
@@ -40,7 +40,7 @@ def legend_label(ds, i: int, study: str) -> str:
 
 def order_cases(ds):
     """Cases sorted by size, aspect ratio or particle count (config order if unknown)."""
-    from ..claims import aspect_of, count_of, size_of
+    from sandrepro.analysis.claims import aspect_of, count_of, size_of
 
     study = ds.attrs.get("study", "")
     key = {"size": size_of, "shape": aspect_of, "number": count_of}.get(study)
@@ -92,7 +92,7 @@ def draw_study(ds, operation: str, outputs, title: str, reference: float | None 
     reference : float, optional
         A paper value (-) drawn as a dashed line on panel (b), e.g. its per-fragment peak.
     """
-    from . import paper_style, save
+    from sandrepro.figures import paper_style, save
 
     study = ds.attrs.get("study", "")
     sub = select_operation(ds, operation)

@@ -11,7 +11,7 @@ import re
 
 import numpy as np
 
-from ..datasets import has_snapshots, snapshot_fragments
+from sandrepro.analysis.datasets import has_snapshots, snapshot_fragments
 
 RAIL_COLOUR = "#b9bec6"
 WHEEL_COLOUR = "0.25"

@@ -34,7 +34,7 @@ import math
 
 import numpy as np
 
-from . import check, register, result
+from sandrepro.verify import check, register, result
 
 QUARTZ = {"E": 63000.0, "nu": 0.22, "rho": 2.5e-9}
 
@@ -78,7 +78,7 @@ def mesh_rectangle(length: float, height: float, size: float) -> tuple[np.ndarra
     """Frontal-Delaunay triangle mesh of ``[0, length] x [-height/2, height/2]`` (mm)."""
     import gmsh
 
-    from ..cohesive_insertion import orient_counterclockwise
+    from sandrepro.geometry.cohesive_insertion import orient_counterclockwise
 
     owns = not gmsh.isInitialized()
     if owns:
@@ -111,7 +111,7 @@ def mesh_rectangle(length: float, height: float, size: float) -> tuple[np.ndarra
 
 def _bulk_arrays(nodes, triangles, E, nu, rho, thickness=1.0, b=(0.0, 0.0)):
     """Colour-ordered bulk arrays for direct kernel calls."""
-    from .. import bulk_kernels as bk
+    from sandrepro.elements import triangle as bk
 
     n = nodes.shape[0]
     order, ptr = bk.greedy_colouring(triangles, n)
@@ -128,7 +128,7 @@ def _bulk_arrays(nodes, triangles, E, nu, rho, thickness=1.0, b=(0.0, 0.0)):
 
 def internal_force(arr, x, v=None):
     """Nodal internal force ``f_int`` (N, the negative of the force on the nodes)."""
-    from .. import bulk_kernels as bk
+    from sandrepro.elements import triangle as bk
 
     f = np.zeros_like(x)
     v = np.zeros_like(x) if v is None else v
@@ -139,7 +139,7 @@ def internal_force(arr, x, v=None):
 
 
 def element_stress(arr, x):
-    from .. import bulk_kernels as bk
+    from sandrepro.elements import triangle as bk
 
     s, _, _ = bk.element_stress(x, arr["tri"], arr["grad"], arr["mid"], arr["lame"])
     return s
@@ -161,7 +161,7 @@ def patch(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QUARTZ[
     diameter, size : disc diameter and element size, mm.
     strain : magnitude of the displacement gradient ``H`` (-).
     """
-    from ..mesh import mesh_ellipse
+    from sandrepro.geometry.meshing import mesh_ellipse
 
     nodes, tri = mesh_ellipse(diameter, diameter, size)
     arr = _bulk_arrays(nodes, tri, E, nu, rho)
@@ -202,7 +202,7 @@ def _dynamic_relaxation_patch(arr, nodes, H, bnd, interior, E, nu, rho, tol=1e-1
     damping chosen from the lowest mode estimate (Rayleigh quotient of the
     current residual); stops when the residual is ``tol`` times the boundary force.
     """
-    from .. import bulk_kernels as bk
+    from sandrepro.elements import triangle as bk
 
     n = nodes.shape[0]
     mass = bk.lumped_mass(arr["tri"], arr["area"], np.full(arr["tri"].shape[0], rho), 1.0, n)
@@ -243,7 +243,7 @@ def rigid_rotation(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float 
                    diameter: float = 1.0, size: float = 0.1, angle_deg: float = 90.0,
                    stretch: float = 1e-3) -> dict:
     """Rigid rotation of a disc mesh: zero stress, zero force; objectivity of a pre-stretch."""
-    from ..mesh import mesh_ellipse
+    from sandrepro.geometry.meshing import mesh_ellipse
 
     nodes, tri = mesh_ellipse(diameter, diameter, size)
     arr = _bulk_arrays(nodes, tri, E, nu, rho)
@@ -306,7 +306,7 @@ def wave_speed(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QU
     velocity : imposed x-velocity of the left end, mm/s.
     stations : x positions (mm) where the arrival of ``velocity / 2`` is timed.
     """
-    from ..explicit import Model, Solver
+    from sandrepro.solver.explicit import Model, Solver
 
     nodes, tri = mesh_rectangle(length, height, size)
     n = nodes.shape[0]
@@ -375,8 +375,8 @@ def energy(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QUARTZ
     spin : rigid angular velocity, rad/s (the disc turns by ``spin * t``).
     steps : number of steps.
     """
-    from ..explicit import Model, Solver
-    from ..mesh import mesh_ellipse
+    from sandrepro.geometry.meshing import mesh_ellipse
+    from sandrepro.solver.explicit import Model, Solver
 
     nodes, tri = mesh_ellipse(diameter, diameter, size)
     model = Model(nodes, tri, np.array([[E, nu, rho]]), bulk_viscosity=(0.0, 0.0),
@@ -409,7 +409,7 @@ def critical_increment(solver, iterations: int = 500, seed: int = 0) -> float:
     kernel of the driver (bulk, cohesive, platens) at a small amplitude about the
     reference state (linearised; no damage is reached). Viscosity is not included.
     """
-    from ..explicit import initialize
+    from sandrepro.solver.explicit import initialize
 
     m = solver.model
     rng = np.random.default_rng(seed)
@@ -441,9 +441,9 @@ def stable_increment(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"],
     increment must be below the critical one; the estimate (before the safety
     factor) should not be far below it either (within 35 %).
     """
-    from ..cohesive_insertion import insert_cohesive
-    from ..explicit import Model, Solver
-    from ..mesh import mesh_ellipse
+    from sandrepro.geometry.cohesive_insertion import insert_cohesive
+    from sandrepro.geometry.meshing import mesh_ellipse
+    from sandrepro.solver.explicit import Model, Solver
 
     nodes, tri = mesh_ellipse(diameter, diameter, size)
     meshes = {"bulk": (nodes, tri)}

@@ -3,7 +3,7 @@ r"""Verification case ``cohesive-single``: one COH2D4 element driven kinematical
 The bottom face (nodes 1-2, length 0.1 mm, thickness 1 mm) is fixed; the top face
 (nodes 3-4) is translated rigidly by ``u = a (cos(mix) n + sin(mix) t)`` (mm) with
 ``n`` the normal and ``t`` the tangent, ``mix`` in degrees (0: pure mode I, 90:
-pure mode II). No dynamics: :func:`sandrepro.cohesive_kernels.cohesive_forces` is
+pure mode II). No dynamics: :func:`sandrepro.elements.cohesive.cohesive_forces` is
 called at each prescribed opening and the traction (MPa) is read back from the
 top-face nodal forces, ``T = -(f_3 + f_4) / (L h)``.
 
@@ -32,9 +32,9 @@ import math
 import numba
 import numpy as np
 
-from ..cohesive_kernels import cohesive_forces
-from ..cohesive_law import PAPER_PARAMETERS, params_array
-from . import check, register, result
+from sandrepro.elements.cohesive import cohesive_forces
+from sandrepro.materials.traction_separation import PAPER_PARAMETERS, params_array
+from sandrepro.verify import check, register, result
 
 LENGTH = 0.1  # mm
 THICKNESS = 1.0  # mm

@@ -53,7 +53,7 @@ import math
 
 import numpy as np
 
-from . import check, register, result
+from sandrepro.verify import check, register, result
 
 
 @register("brazilian-disc")
@@ -87,10 +87,10 @@ def brazilian_disc(E: float = 63000.0, nu: float = 0.22, rho: float = 2.5e-9,
     tolerance : relative tolerance on the peak load.
     output_every : steps between load samples.
     """
-    from ..cohesive_insertion import insert_cohesive
-    from ..cohesive_law import params_array
-    from ..explicit import ACC_N_DELETED, Model, RigidPlane, Solver
-    from ..mesh import mesh_ellipse
+    from sandrepro.geometry.cohesive_insertion import insert_cohesive
+    from sandrepro.geometry.meshing import mesh_ellipse
+    from sandrepro.materials.traction_separation import params_array
+    from sandrepro.solver.explicit import ACC_N_DELETED, Model, RigidPlane, Solver
 
     r = diameter / 2.0
     t = 1.0
@@ -128,7 +128,7 @@ def brazilian_disc(E: float = 63000.0, nu: float = 0.22, rho: float = 2.5e-9,
     peak = closure_peak = ke_peak = 0.0
     deleted_at_drop = None
     balance_at_drop = float("nan")
-    from ..outputs import History
+    from sandrepro.solver.history import History
 
     hist = History()
     while True:

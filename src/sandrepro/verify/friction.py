@@ -42,9 +42,9 @@ import math
 
 import numpy as np
 
-from .. import contact as ct
-from .. import explicit as ex
-from . import check, register, result
+from sandrepro import contact as ct
+from sandrepro.solver import explicit as ex
+from sandrepro.verify import check, register, result
 
 QUARTZ = (63000.0, 0.22, 2.5e-9)  # E (MPa), nu, rho (t/mm^3)
 STEEL = (210000.0, 0.30, 7.8e-9)

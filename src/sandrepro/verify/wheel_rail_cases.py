@@ -11,14 +11,14 @@ import math
 
 import numpy as np
 
-from .. import wheel_rail as wr
-from ..config import default_config_path, load
-from . import check, register, result
+from sandrepro import wheel_rail as wr
+from sandrepro.config import default_config_path, load
+from sandrepro.verify import check, register, result
 
 
 def _config(overrides: dict) -> dict:
     """The paper config with ``{"block.key": value}`` overrides, validated."""
-    from ..config import validate
+    from sandrepro.config import validate
 
     cfg = copy.deepcopy(load(default_config_path()))
     for key, value in overrides.items():

@@ -54,75 +54,11 @@ kernel takes the two products as precomputed per-element coefficients
 
 from __future__ import annotations
 
-import glob
-import hashlib
 import math
-import os
 
 import numba
 import numpy as np
 from numba import prange
-
-# ----------------------------------------------------------------------------
-# Numba cache freshness across modules
-# ----------------------------------------------------------------------------
-# numba's on-disk cache (cache=True) checks only the source file that defines a
-# function. The explicit driver's step function inlines kernels from other modules
-# (this one, cohesive_kernels, cohesive_law, contact), so an edit there would leave
-# a stale compiled driver in the cache. This locator stamps every function of the
-# package with a hash of all the package's .py files that mention numba: an edit of
-# any kernel module recompiles, never a stale load. It applies to functions
-# decorated after this module is imported (explicit.py imports it first).
-
-_PKG_DIR = os.path.dirname(os.path.abspath(__file__))
-
-
-def _package_stamp() -> str:
-    """Hash of every package module that mentions numba (the kernel modules)."""
-    h = hashlib.sha256()
-    for path in sorted(glob.glob(os.path.join(_PKG_DIR, "**", "*.py"), recursive=True)):
-        with open(path, "rb") as fh:
-            text = fh.read()
-        if b"numba" in text:
-            h.update(os.path.relpath(path, _PKG_DIR).encode())
-            h.update(hashlib.sha256(text).digest())
-    return h.hexdigest()
-
-
-try:  # numba internals; fall back to numba's default locators if they move
-    from numba.core import caching as _caching
-
-    class _PackageCacheLocator(_caching.InTreeCacheLocator):
-        """Cache in ``__pycache__/numba_pkg`` with a package-wide source stamp."""
-
-        _stamp: str | None = None
-
-        def __init__(self, py_func, py_file):
-            super().__init__(py_func, py_file)
-            base = numba.config.CACHE_DIR or os.path.join(os.path.dirname(py_file),
-                                                          "__pycache__")
-            self._cache_path = os.path.join(base, "numba_pkg",
-                                            self.get_suitable_cache_subpath(py_file))
-
-        def get_source_stamp(self):
-            if _PackageCacheLocator._stamp is None:
-                _PackageCacheLocator._stamp = _package_stamp()
-            return _PackageCacheLocator._stamp
-
-        @classmethod
-        def from_function(cls, py_func, py_file):
-            if not os.path.abspath(py_file).startswith(_PKG_DIR + os.sep):
-                return None
-            return super().from_function(py_func, py_file)
-
-    if not any(c.__name__ == "_PackageCacheLocator"
-               for c in _caching.CacheImpl._locator_classes):
-        _caching.CacheImpl._locator_classes.insert(0, _PackageCacheLocator)
-except (ImportError, AttributeError) as _exc:  # pragma: no cover
-    import warnings
-
-    warnings.warn(f"numba cache locator not installed ({_exc}); cached kernels may be stale "
-                  "after edits of the modules they call", RuntimeWarning, stacklevel=1)
 
 # ----------------------------------------------------------------------------
 # Setup kernels (once per model)
@@ -460,7 +396,7 @@ def internal_forces(x, v, triangles, grad, vol, material_id, lame_table, visc, c
         arrays must be in colour order, :func:`greedy_colouring`).
     force : (n, 2) float64
         Nodal force array, N, in the convention of the other kernels
-        (:mod:`sandrepro.cohesive_kernels`, :mod:`sandrepro.contact`): forces *on the
+        (:mod:`sandrepro.elements.cohesive`, :mod:`sandrepro.contact`): forces *on the
         nodes*, ``M a = force + f_ext``. The bulk internal force
         ``f_int = dW/dx + f_visc`` is SUBTRACTED from it.
     visc_state : (m, 2) float64, in/out

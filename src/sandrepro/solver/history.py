@@ -59,7 +59,7 @@ class History:
 
     def record(self, solver, st, extra: dict | None = None) -> None:
         """Append the energies, reactions and platen forces of ``st``."""
-        from .explicit import ACC_N_DELETED
+        from sandrepro.solver.explicit import ACC_N_DELETED
 
         self.time.append(st.time)
         self._add("step", st.step)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .cohesive_insertion import CohesiveMesh, insert_cohesive
+from sandrepro.geometry.cohesive_insertion import CohesiveMesh, insert_cohesive
 
 DEFAULT_ALGORITHM = 6
 DEFAULT_BOUNDARY_SEED_FACTOR = 1.15
@@ -109,7 +109,7 @@ def mesh_ellipse(
     # so that its lowest node and its horizontal mid-extent match the ellipse's.
     nodes[:, 0] += center[0] - 0.5 * (nodes[:, 0].min() + nodes[:, 0].max())
     nodes[:, 1] += (center[1] - minor / 2.0) - nodes[:, 1].min()
-    from .cohesive_insertion import orient_counterclockwise
+    from sandrepro.geometry.cohesive_insertion import orient_counterclockwise
 
     return nodes, orient_counterclockwise(nodes, tri)
 
@@ -268,7 +268,7 @@ def mesh_rail(
         gmsh.option.setNumber("Mesh.Algorithm", algorithm)
         gmsh.model.mesh.generate(2)
         nodes, tri = _triangles_from_gmsh(gmsh)
-    from .cohesive_insertion import orient_counterclockwise
+    from sandrepro.geometry.cohesive_insertion import orient_counterclockwise
 
     tri = orient_counterclockwise(nodes, tri)
     tol = 1e-9 * max(1.0, depth)

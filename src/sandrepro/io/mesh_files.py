@@ -16,8 +16,8 @@ from pathlib import Path
 import meshio
 import numpy as np
 
-from .cohesive_insertion import CohesiveMesh
-from .mesh import RailMesh
+from sandrepro.geometry.cohesive_insertion import CohesiveMesh
+from sandrepro.geometry.meshing import RailMesh
 
 PARAVIEW_SUFFIXES = (".vtu",)
 ABAQUS_SUFFIX = ".inp"

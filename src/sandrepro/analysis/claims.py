@@ -1,6 +1,6 @@
 """The paper's nine claims (MODEL.md, "What the paper concludes"), evaluated from our data.
 
-Each ``claim_N(datasets, ...)`` takes the study datasets (:func:`sandrepro.datasets.study_dataset`,
+Each ``claim_N(datasets, ...)`` takes the study datasets (:func:`sandrepro.analysis.datasets.study_dataset`,
 ``{"size": ds, "shape": ds, "number": ds}``; a missing study may be absent or ``None``) and
 returns::
 
@@ -73,7 +73,12 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from .datasets import NORMALISED_VARIABLE, group_centroids, has_snapshots, select_operation
+from sandrepro.analysis.datasets import (
+    NORMALISED_VARIABLE,
+    group_centroids,
+    has_snapshots,
+    select_operation,
+)
 
 REPRODUCED = "reproduced"
 PARTLY = "partly"

@@ -12,7 +12,7 @@ Structure
   race-free parallel scatter, shape-function gradients, lumped (optionally
   mass-scaled) masses, the stable increment. ``Solver.initial_state()`` gives a
   :class:`State`; ``Solver.run(state, n_steps, output_every)`` advances it and
-  records a :class:`sandrepro.outputs.History`.
+  records a :class:`sandrepro.solver.history.History`.
 * :func:`run_steps` -- ONE ``numba.njit`` call that advances ``n_steps`` steps
   (no Python per step or per element). Each step is :func:`_step`: prescribed
   velocities, platen motion, :func:`_update_and_forces` (kick and drift of the
@@ -23,7 +23,7 @@ Structure
 Adding contact (the next issue)
 -------------------------------
 All force kernels add *forces on the nodes* into one array ``f`` (the convention of
-:mod:`sandrepro.cohesive_kernels` and :mod:`sandrepro.contact`), so
+:mod:`sandrepro.elements.cohesive` and :mod:`sandrepro.contact`), so
 ``M a = f + f_ext``. A new contact kind is one more call in :func:`_other_forces`
 after :func:`_plane_contact` with its own namedtuple of arrays (like :data:`Planes`)
 passed through :func:`run_steps`, :func:`_step`, :func:`_update_and_forces` and
@@ -71,9 +71,9 @@ import numba
 import numpy as np
 from numba import prange
 
-from . import bulk_kernels as bk
-from .bulk_kernels import FASTMATH
-from .cohesive_kernels import cohesive_forces, cohesive_stiffness_dt
+from sandrepro.elements import triangle as bk
+from sandrepro.elements.cohesive import cohesive_forces, cohesive_stiffness_dt
+from sandrepro.elements.triangle import FASTMATH
 
 #: Default safety factor on the combined stable estimate. Measured against the exact
 #: critical increment of the lumped-mass meshes (power iteration, verify case
@@ -443,7 +443,7 @@ class Model:
     material_id : (m,) row of ``materials`` per triangle (default all 0).
     cohesive : (k, 4) COH2D4 connectivity (may be empty).
     cohesive_params : (8,) or (9,) ``[k_n, k_s, N_max, S_max, G_n, G_s, eta, t]``
-        (:func:`sandrepro.cohesive_law.params_array`), or one such row per cohesive
+        (:func:`sandrepro.materials.traction_separation.params_array`), or one such row per cohesive
         set, (n_sets, 8 or 9).
     cohesive_set : (k,) row of ``cohesive_params`` for each cohesive element
         (default all 0).
@@ -494,7 +494,7 @@ class Model:
             self.cohesive = np.zeros((0, 4), dtype=np.int64)
         self.cohesive = np.ascontiguousarray(self.cohesive, dtype=np.int64).reshape(-1, 4)
         if self.cohesive_params is None:
-            from .cohesive_law import params_array
+            from sandrepro.materials.traction_separation import params_array
 
             self.cohesive_params = params_array(thickness=self.thickness)
         self.cohesive_params = np.asarray(self.cohesive_params, dtype=np.float64)
@@ -533,7 +533,7 @@ class Model:
     @classmethod
     def from_mesh(cls, mesh, E: float = 63000.0, nu: float = 0.22, rho: float = 2.5e-9,
                   cohesive: bool = True, **kwargs) -> Model:
-        """Model of one material on a :class:`~sandrepro.cohesive_insertion.CohesiveMesh`.
+        """Model of one material on a :class:`~sandrepro.geometry.cohesive_insertion.CohesiveMesh`.
 
         Parameters
         ----------
@@ -637,7 +637,7 @@ def _chunks(ptr: np.ndarray, sets: np.ndarray, size: int):
 
 def _params_table(params: np.ndarray) -> np.ndarray:
     """Cohesive parameters as (n_sets, 9), the deletion threshold filled in."""
-    from .cohesive_kernels import DAMAGE_DELETE
+    from sandrepro.elements.cohesive import DAMAGE_DELETE
 
     p = np.atleast_2d(np.asarray(params, dtype=np.float64))
     if p.shape[1] == 8:
@@ -896,7 +896,7 @@ class Solver:
         ----------
         st : State, advanced in place.
         n_steps, output_every : int.
-        history : :class:`sandrepro.outputs.History`, optional (created if None);
+        history : :class:`sandrepro.solver.history.History`, optional (created if None);
             the initial state is recorded when it is empty.
         callback : callable ``(solver, state) -> dict | None``, optional; a dict it
             returns is recorded in the history as extra variables.
@@ -907,7 +907,7 @@ class Solver:
         -------
         History
         """
-        from .outputs import History
+        from sandrepro.solver.history import History
 
         if history is None:
             history = History()

@@ -1,6 +1,6 @@
 """Per-case run files (docs/run_output.md): histories and snapshots as an xarray Dataset.
 
-Written with :func:`sandrepro.outputs.write_netcdf` (atomic).
+Written with :func:`sandrepro.solver.history.write_netcdf` (atomic).
 """
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from . import __version__
+from sandrepro import __version__
 
 #: Every time history of a run file: name -> (units, long_name). The one registry: the study
-#: datasets (:data:`sandrepro.datasets.HISTORY_VARIABLES`) take theirs from it.
+#: datasets (:data:`sandrepro.analysis.datasets.HISTORY_VARIABLES`) take theirs from it.
 HISTORY_UNITS = {
     "time": ("s", "simulated time"),
     "wheel_displacement": ("mm", "wheel-centre travel since the start of rolling"),

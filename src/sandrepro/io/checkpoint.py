@@ -27,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from sandrepro import __version__
+from sandrepro.numba_cache import package_source_hash
 
 #: Version of the checkpoint layout; a different one is refused.
 FORMAT = 1
@@ -35,11 +36,6 @@ FORMAT = 1
 SUFFIX = ".ckpt.npz"
 #: Array name of the JSON header inside the ``.npz``.
 HEADER_KEY = "__header__"
-#: Modules whose source decides the numbers a run produces (hashed into the header).
-SOLVER_MODULES = (
-    "explicit.py", "bulk_kernels.py", "cohesive_kernels.py", "cohesive_law.py", "contact.py",
-    "wheel_rail.py", "mesh.py", "cohesive_insertion.py", "case_meshes.py",
-)
 #: Config blocks that do not change the results (left out of the config hash).
 NEUTRAL_BLOCKS = ("robustness", "sensitivity")
 
@@ -59,14 +55,8 @@ def default_path(output: str | Path, directory: str | Path | None = None) -> Pat
 
 
 def source_hash() -> str:
-    """Short SHA-256 over the solver modules' source (:data:`SOLVER_MODULES`)."""
-    here = Path(__file__).resolve().parent
-    h = hashlib.sha256()
-    for name in SOLVER_MODULES:
-        path = here / name
-        h.update(name.encode())
-        h.update(path.read_bytes() if path.is_file() else b"<missing>")
-    return h.hexdigest()[:16]
+    """Short SHA-256 over the source of the whole package (every module may change a run)."""
+    return package_source_hash()[:16]
 
 
 def physics_config_hash(config: dict) -> str:

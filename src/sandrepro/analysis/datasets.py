@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from . import __version__
-from .run_output import HISTORY_UNITS
+from sandrepro import __version__
+from sandrepro.io.run_files import HISTORY_UNITS
 
 #: Studies of the paper (section 3): particle size, particle shape, particle number.
 STUDIES = ("size", "shape", "number")
@@ -125,7 +125,7 @@ def case_info(config: Mapping) -> dict[str, dict]:
     Returns ``{name: {"major_mm", "minor_mm", "particle_count"}}``, the optional
     ``case_info`` argument of :func:`study_dataset`.
     """
-    from .config import cases
+    from sandrepro.config import cases
 
     out = {}
     for name, case in cases(dict(config)).items():

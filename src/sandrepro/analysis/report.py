@@ -1,7 +1,7 @@
 """The reproduction report: ``report/reproduction.md`` and an HTML version.
 
 The text frame is ``report/template.md`` with ``{{placeholder}}`` fields; every field is filled
-from data: the claims (:mod:`sandrepro.claims`), the study datasets (run diagnostics), the run
+from data: the claims (:mod:`sandrepro.analysis.claims`), the study datasets (run diagnostics), the run
 files (run times; the sensitivity runs), the mesh summaries (``results/meshes/**/*.json``) and
 the figure files (embedded by relative path). No number of ours is typed anywhere. The HTML
 uses the ``markdown`` package when it is installed, else a small converter here (headings,
@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from sandrepro import __version__
 
-DEFAULT_TEMPLATE = Path(__file__).resolve().parents[2] / "report" / "template.md"
+DEFAULT_TEMPLATE = Path(__file__).resolve().parents[3] / "report" / "template.md"
 
 #: Figure titles and captions (text only; the numbers are in the figures).
 FIGURE_CAPTIONS = {
@@ -75,7 +75,7 @@ def md_table(header: list[str], rows: Iterable[Iterable]) -> str:
 def verdict_summary(claims: list[dict]) -> str:
     """One line counting the claims per verdict (reproduced, partly, not reproduced, not
     evaluated); an unknown verdict is counted under its own name."""
-    from .claims import verdict_counts
+    from sandrepro.analysis.claims import verdict_counts
 
     counts = verdict_counts(claims)
     for c in claims:
@@ -93,7 +93,7 @@ def claims_table(claims: list[dict]) -> str:
 
 
 def thresholds_table(thresholds: Mapping[str, float]) -> str:
-    """The claim thresholds in force (:func:`sandrepro.claims.thresholds`)."""
+    """The claim thresholds in force (:func:`sandrepro.analysis.claims.thresholds`)."""
     return md_table(["threshold", "value"], [(f"`{k}`", _g(v, 4)) for k, v in thresholds.items()])
 
 
@@ -385,7 +385,7 @@ def figures_section(figures: Mapping[str, str | Path], report_dir: str | Path) -
 
 def provenance_section(datasets: Mapping, extra: Mapping | None = None) -> str:
     """Versions, commits and config hashes of the report and of each study dataset."""
-    from .datasets import git_commit
+    from sandrepro.analysis.datasets import git_commit
 
     rows = [("report", __version__, git_commit(), (extra or {}).get("config_hash", "unknown"))]
     for study in sorted(datasets):
@@ -528,9 +528,9 @@ def build_report(
     Parameters
     ----------
     datasets : mapping
-        ``{study: xarray.Dataset}`` (:func:`sandrepro.datasets.study_dataset`).
+        ``{study: xarray.Dataset}`` (:func:`sandrepro.analysis.datasets.study_dataset`).
     claims : list of dict
-        :func:`sandrepro.claims.evaluate_claims` results (or the same read from JSON).
+        :func:`sandrepro.analysis.claims.evaluate_claims` results (or the same read from JSON).
     figures : mapping
         ``{"fig05": path, ...}``; each is embedded by its path relative to ``out_md``.
     out_md, out_html : path
@@ -540,7 +540,7 @@ def build_report(
     template : path, optional
         Template with ``{{field}}`` placeholders (default ``report/template.md``).
     thresholds : mapping, optional
-        Claim thresholds in force (default :func:`sandrepro.claims.thresholds`).
+        Claim thresholds in force (default :func:`sandrepro.analysis.claims.thresholds`).
     config_hash : str
         Hash of the config the report was built under.
     runs : list of path
@@ -552,7 +552,7 @@ def build_report(
     build_stamp : path, optional
         JSON ``{"started": epoch s}`` written when the build began (elapsed build time).
     """
-    from .claims import thresholds as default_thresholds
+    from sandrepro.analysis.claims import thresholds as default_thresholds
 
     out_md = Path(out_md)
     text = Path(template or DEFAULT_TEMPLATE).read_text(encoding="utf-8")

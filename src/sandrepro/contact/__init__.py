@@ -70,7 +70,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .cohesive_insertion import CohesiveMesh
+from sandrepro.geometry.cohesive_insertion import CohesiveMesh
 
 # Layout of the int64 ``meta`` array written by build_pairs.
 META_N_SLAVES = 0  # number of slave nodes in slave_nodes
@@ -322,7 +322,7 @@ def glue_groups(cohesive, cohesive_alive, group):
     ----------
     cohesive : (n_coh, 4) int64
         COH2D4 connectivity in *global* node numbers (nodes 1-4 as in
-        :mod:`sandrepro.cohesive_insertion`: node 0 sits on node 3, node 1 on node 2).
+        :mod:`sandrepro.geometry.cohesive_insertion`: node 0 sits on node 3, node 1 on node 2).
     cohesive_alive : (n_coh,) bool
         True while the element is intact (not deleted).
     group : (n_nodes,) int64

@@ -1,6 +1,6 @@
 r"""Zero-thickness 4-node cohesive element (COH2D4 equivalent): numba kernels.
 
-Node order and frame (see :mod:`sandrepro.cohesive_insertion`): element nodes
+Node order and frame (see :mod:`sandrepro.geometry.cohesive_insertion`): element nodes
 ``[1, 2, 3, 4] = [b_A, a_A, a_B, b_B]``; nodes 1-2 are the bottom face (triangle A),
 3-4 the top face (triangle B), node 3 sits on node 2 and node 4 on node 1.
 
@@ -30,7 +30,7 @@ zero, and a rigid motion of the element changes nothing. The terms in ``M`` and 
 are of relative size ``d / L``; without them the force couple of a mixed-mode
 opening with ``k_n != k_s`` would not balance.
 
-Tractions, damage and energies per point come from :mod:`sandrepro.cohesive_law`
+Tractions, damage and energies per point come from :mod:`sandrepro.materials.traction_separation`
 (``traction`` is inlined into the kernel).
 
 Performance: one thread, 26 885 elements, 2-core Xeon VM: about 0.62 ms per call with
@@ -46,7 +46,7 @@ import math
 import numba
 import numpy as np
 
-from .cohesive_law import traction
+from sandrepro.materials.traction_separation import traction
 
 #: Default damage (-) at which an element is deleted (all its integration points).
 DAMAGE_DELETE = 1.0 - 1e-9
@@ -96,7 +96,7 @@ def cohesive_forces(x, cohesive, deleted, history, damage, params, force, dissip
     Dissipation is accumulated in closed form: when the damage of a point rises from
     ``D_old`` to ``D`` the element gains ``w (phi(D) - phi(D_old))`` with
     ``phi`` the radial-path dissipation density of
-    :func:`sandrepro.cohesive_law.dissipated_energy_density` at the current mode mix.
+    :func:`sandrepro.materials.traction_separation.dissipated_energy_density` at the current mode mix.
     On a radial path the sum telescopes to ``w phi(D)``, exactly ``w G_c`` at
     separation, with no time-step error. When an element is deleted the
     recoverable energy it still held (zero at ``D = 1``) is added too, so that work

@@ -1,7 +1,7 @@
 r"""Bilinear mixed-mode traction-separation law (quadratic stress onset, BK energy).
 
 Scalar ``@numba.njit(cache=True)`` functions, one integration point at a time; the
-element kernel (:mod:`sandrepro.cohesive_kernels`) loops over them. Units: openings
+element kernel (:mod:`sandrepro.elements.cohesive`) loops over them. Units: openings
 in mm, tractions in MPa (N/mm^2), stiffnesses in N/mm^3, fracture energies and
 energy densities in N/mm (= mJ/mm^2), strengths in MPa.
 

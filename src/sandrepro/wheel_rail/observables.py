@@ -1,0 +1,124 @@
+"""What a wheel-rail run records: energies, history rows (the adhesion enhancement mu) and snapshots.
+
+Units: mm, N, s; energy mJ.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sandrepro.solver import explicit as ex
+from sandrepro.wheel_rail.fragment_labels import fragments
+from sandrepro.wheel_rail.setup import WheelRailSetup
+from sandrepro.wheel_rail.stepping import (
+    W_DAMP,
+    W_E_PEN,
+    W_E_STICK,
+    W_FRICTION,
+    W_FX,
+    W_FY,
+    W_MAXPEN,
+    W_MZ,
+    W_NCONTACT,
+    W_OVERLAP_FRAGMENT,
+    W_OVERLAP_RAIL,
+    W_PEN_FRAGMENT,
+    W_PEN_RAIL,
+    W_PEN_WHEEL,
+    W_S,
+    W_THETA,
+    W_VY,
+    W_WORK,
+    W_X,
+    W_Y,
+)
+
+#: Energies below this (mJ) count as nothing loaded yet (no balance error).
+ENERGY_FLOOR = 1e-9
+
+
+def energies(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
+    """Energies (mJ) of the coupled system and the balance error.
+
+    ``E_kinetic`` counts the nodes (mid-step velocities) and the wheel's vertical
+    motion; ``W_external`` is the work of the agents that drive the wheel (x and
+    rotation) and of the load. Balance: ``E_kin + E_strain + E_coh + E_contact +
+    E_frac + E_visc + E_friction + E_damping - W_ext = 0``.
+    """
+    sv = setup.solver
+    acc = st.acc
+    m = sv.mass[:, None]
+    ke_nodes = 0.5 * float(np.sum(m * st.v * st.v))
+    nr = setup.n_rail_nodes
+    ke_particle = 0.5 * float(np.sum(m[nr:] * st.v[nr:] * st.v[nr:]))
+    ke_wheel = 0.5 * setup.wp.mass * ws[W_VY] ** 2
+    e = {
+        "E_kinetic": ke_nodes + ke_wheel,
+        "E_kinetic_particle": ke_particle,
+        "E_kinetic_rail": ke_nodes - ke_particle,
+        "E_strain": float(acc[ex.ACC_E_STRAIN]),
+        "E_cohesive": float(acc[ex.ACC_E_COH]),
+        "E_fracture": float(st.dissipated.sum()),
+        "E_viscous": float(acc[ex.ACC_E_VISC]),
+        "E_contact": float(ws[W_E_PEN] + ws[W_E_STICK]),
+        "E_friction": float(ws[W_FRICTION]),
+        "E_damping": float(ws[W_DAMP]),
+        "W_external": float(ws[W_WORK]),
+    }
+    total = (e["E_kinetic"] + e["E_strain"] + e["E_cohesive"] + e["E_contact"]
+             + e["E_fracture"] + e["E_viscous"] + e["E_friction"] + e["E_damping"]
+             - e["W_external"])
+    scale = max(abs(e["W_external"]), e["E_strain"], e["E_kinetic"])
+    # nothing loaded yet (t = 0): no error to speak of
+    e["energy_balance_error"] = abs(total) / scale if scale > ENERGY_FLOOR else 0.0
+    internal = e["E_strain"] + e["E_cohesive"]
+    e["kinetic_to_internal"] = (ke_nodes / internal) if internal > 0 else 0.0
+    return e
+
+
+def record(setup: WheelRailSetup, st: ex.State, ws: np.ndarray, rows: list) -> dict:
+    """Append one history row (dict of floats) and return it."""
+    load = setup.wp.load
+    sign = 1.0 if (setup.case is None or setup.case.operation == "traction") else -1.0
+    if setup.case is None and setup.wp.slip_factor == 0.0:
+        sign = -1.0
+    n_frag, _ = fragments(setup)
+    mu = sign * ws[W_FX] / load
+    row = {
+        "time": st.time,
+        "wheel_displacement": float(ws[W_S]),
+        "wheel_rotation": float(ws[W_THETA]),
+        "wheel_y": float(ws[W_Y] - setup.wp.radius),
+        "F_x": float(ws[W_FX]),
+        "F_y": float(ws[W_FY]),
+        "M_z": float(ws[W_MZ]),
+        "mu": float(mu),
+        "n_fragments": float(n_frag),
+        "mu_per_fragment": float(mu / n_frag) if n_frag else float("nan"),
+        "fraction_deleted": float(st.deleted.mean()) if st.deleted.size else 0.0,
+        "max_penetration": float(ws[W_MAXPEN]),
+        "max_penetration_wheel": float(ws[W_PEN_WHEEL]),
+        "max_penetration_rail": float(ws[W_PEN_RAIL]),
+        "max_penetration_fragment": float(ws[W_PEN_FRAGMENT]),
+        "max_overlap_rail": float(ws[W_OVERLAP_RAIL]),
+        "max_overlap_fragment": float(ws[W_OVERLAP_FRAGMENT]),
+        "n_contacts": float(ws[W_NCONTACT]),
+    }
+    row.update(energies(setup, st, ws))
+    rows.append(row)
+    return row
+
+
+def snapshot(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
+    """Particle state for the figures (model order)."""
+    nr = setup.n_rail_nodes
+    _, labels = fragments(setup)
+    return {
+        "time": st.time,
+        "wheel_displacement": float(ws[W_S]),
+        "wheel_centre": np.array([ws[W_X], ws[W_Y]]),
+        "particle_x": st.x[nr:].copy(),
+        "cohesive_deleted": setup.solver.cohesive_in_model_order(st.deleted.copy())
+        if st.deleted.size else np.zeros(0, bool),
+        "fragment_id": labels,
+    }

@@ -1,0 +1,281 @@
+"""Wheel-rail set-up: the prepared model, wheel and contact arrays of one case.
+
+Units: mm, N, MPa, t, s.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sandrepro import contact as ct
+from sandrepro.config import Case, get_case
+from sandrepro.geometry.case_layout import case_particle_mesh, rail_mesh
+from sandrepro.materials.traction_separation import params_array
+from sandrepro.solver import explicit as ex
+from sandrepro.wheel_rail.stepping import W_SIZE, W_Y, ContactData, WheelParams, refresh_surfaces
+
+#: Cohesive-law keys of the config, in the kernel's order.
+COHESIVE_KEYS = ("k_n", "k_s", "N_max", "S_max", "G_n", "G_s", "eta")
+
+
+#: Contacts a node may carry at once (wheel and two segments) in the stable-increment
+#: estimate of the contact springs.
+CONTACT_MULTIPLICITY = 3.0
+
+
+#: The same for rail top nodes, masters of every fragment node copy piled on their two
+#: segments. With 8 the braking runs' energy balance drifted off (the pile's springs
+#: outran the increment; halving dt cured it); 64 keeps the increment and adds about 8 % to
+#: the model mass, all in the rail's top row (measurements: docs/wheel_rail.md).
+RAIL_CONTACT_MULTIPLICITY = 64.0
+
+
+@dataclass
+class WheelRailSetup:
+    """Everything a run needs, prepared once.
+
+    Attributes
+    ----------
+    config : the validated config (with the simulation block filled in).
+    case : the :class:`~sandrepro.config.Case`, or None for a run without particle.
+    solver : :class:`sandrepro.solver.explicit.Solver` over rail (nodes first) and particle.
+    n_rail_nodes, n_rail_triangles : sizes of the rail part.
+    particle_triangles : (m_p, 3) particle triangles in global node numbers.
+    particle_cohesive : number of cohesive elements.
+    wp : :data:`WheelParams`; cd : :data:`ContactData`.
+    rail_top_nodes : global indices of the rail top nodes, sorted by x.
+    added_mass_percent : mass added by mass scaling, % of the model mass.
+    """
+
+    config: dict
+    case: Case | None
+    solver: ex.Solver
+    n_rail_nodes: int
+    n_rail_triangles: int
+    particle_triangles: np.ndarray
+    particle_cohesive: int
+    wp: tuple
+    cd: tuple
+    rail_top_nodes: np.ndarray
+    added_mass_percent: float
+    dt_contact: float
+
+
+def simulation_options(config: dict) -> dict:
+    """The ``simulation`` block with the schema's defaults."""
+    return dict(config.get("simulation", {}))
+
+
+def _node_min_edge(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Shortest edge (mm) of the triangles at each node."""
+    p = nodes[triangles]
+    edge = np.linalg.norm(p - np.roll(p, -1, axis=1), axis=2)
+    h = np.full(nodes.shape[0], np.inf)
+    for k in range(3):
+        np.minimum.at(h, triangles[:, k], np.minimum(edge[:, k], edge[:, (k + 2) % 3]))
+    return h
+
+
+def _max_tributary(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Largest possible tributary length (mm) of each node: half its two triangle edges."""
+    p = nodes[triangles]
+    edge = np.linalg.norm(p - np.roll(p, -1, axis=1), axis=2)
+    out = np.zeros(nodes.shape[0])
+    for k in range(3):
+        np.add.at(out, triangles[:, k], 0.5 * (edge[:, k] + edge[:, (k + 2) % 3]))
+    return out
+
+
+def build(config: dict, case: str | Case | None, operation: str | None = None) -> WheelRailSetup:
+    """Assemble rail, particle (optional), wheel and contact for one run.
+
+    Parameters
+    ----------
+    config : validated config.
+    case : case name or Case; None runs the wheel on the rail alone (``operation``
+        then says traction or braking).
+    """
+    sim = simulation_options(config)
+    if isinstance(case, str):
+        case = get_case(config, case)
+    operation = case.operation if case is not None else (operation or "braking")
+    rail = rail_mesh(config)
+    mat_r = config["materials"]["rail"]
+    mat_p = config["materials"]["particle"]
+    nr, mr = rail.n_nodes, rail.n_triangles
+    if case is not None:
+        pm = case_particle_mesh(config, case)
+        nodes = np.vstack([rail.nodes, pm.nodes])
+        tri = np.vstack([rail.triangles, pm.triangles + nr])
+        coh = pm.cohesive + nr
+        coh_tri = pm.cohesive_triangles + mr
+        mat_id = np.concatenate([np.zeros(mr, np.int64), np.ones(pm.n_triangles, np.int64)])
+    else:
+        pm = None
+        nodes, tri = rail.nodes.copy(), rail.triangles.copy()
+        coh = np.zeros((0, 4), np.int64)
+        coh_tri = np.zeros((0, 2), np.int64)
+        mat_id = np.zeros(mr, np.int64)
+    n = nodes.shape[0]
+    fixed = np.zeros((n, 2), bool)
+    fixed[rail.bottom_nodes] = True
+
+    # contact coefficients: k_i = factor E_i / h_ref * l_i
+    factor = float(sim["penalty_factor"])
+    h_ref = float(config["mesh"]["element_size"])
+    # one pressure penalty for every node, from the softer material: a node-segment
+    # pair acts with the slave's stiffness on the master's nodes, so a stiffer rail
+    # node would overload the light particle nodes
+    e_contact = min(mat_r["E"], mat_p["E"]) if pm is not None else mat_r["E"]
+    coef = np.full(n, factor * e_contact / h_ref)
+    rho = np.array([mat_r["density"], mat_p["density"]])
+    target = sim.get("mass_scaling_dt")
+    safety = float(sim["safety"])
+    base_mass = np.zeros(n)
+    np.add.at(base_mass, tri.ravel(), np.repeat(_areas(nodes, tri) * rho[mat_id] / 3.0, 3))
+    # stiffest contact spring a node can get: rail top nodes their top-edge share,
+    # particle nodes (each owned by one triangle) half of their two edges
+    l_max = np.zeros(n)
+    rail_seg = ct.rail_segments(rail.top_edges, 0)
+    ct.tributary_lengths(nodes, rail_seg.nodes, np.ones(rail_seg.n, np.bool_), l_max)
+    if pm is not None:
+        l_max[nr:] = _max_tributary(nodes[nr:], pm.triangles)
+    # a node can press the wheel and two segments at once: size for that many springs
+    k_max = CONTACT_MULTIPLICITY * coef * l_max
+    # a rail top node is the master of every fragment node copy piled on it, each with
+    # the particle-on-rail penalty (the wheel's): size it for RAIL_CONTACT_MULTIPLICITY
+    k_max[rail.top_nodes] *= RAIL_CONTACT_MULTIPLICITY / CONTACT_MULTIPLICITY
+    material_rows, mat_id = _contact_mass_scaling(
+        np.array([[mat_r["E"], mat_r["nu"], rho[0]], [mat_p["E"], mat_p["nu"], rho[1]]]),
+        mat_id, tri, base_mass, k_max, target, safety)
+    materials = material_rows
+    cp = config["cohesive"]
+    model = ex.Model(
+        nodes, tri, materials, material_id=mat_id, cohesive=coh,
+        cohesive_params=params_array(1.0, **{k: cp[k] for k in COHESIVE_KEYS}),
+        cohesive_triangles=coh_tri, fixed=fixed,
+        bulk_viscosity=tuple(sim["bulk_viscosity"]),
+    )
+    probe = ex.Solver(model, safety=safety, mass_scaling_dt=target)
+    mass = probe.mass
+    sel = np.flatnonzero(k_max > 0)
+    dt_contact = float(np.min(2.0 * np.sqrt(mass[sel] / k_max[sel]))) if sel.size else np.inf
+    # a damped spring is stable for dt <= (2 / omega) (sqrt(1 + zeta^2) - zeta)
+    zeta = float(sim["contact_damping"])
+    dt_contact *= math.sqrt(1.0 + zeta * zeta) - zeta
+    dt = safety / math.sqrt(probe.dt_stable ** -2 + dt_contact ** -2)
+    solver = ex.Solver(model, safety=safety, dt=dt, mass_scaling_dt=target)
+    m0 = float(base_mass.sum())
+    added = 100.0 * (float(solver.mass.sum()) - m0) / m0
+
+    # contact data
+    parts = [ct.rail_segments(rail.top_edges, 0)]
+    inv_coh = np.empty(coh.shape[0], np.int64)
+    inv_coh[solver.coh_order] = np.arange(coh.shape[0])
+    if pm is not None:
+        seg_p = ct.particle_segments(pm, node_offset=nr)
+        internal = seg_p.cohesive >= 0
+        seg_p.cohesive[internal] = inv_coh[seg_p.cohesive[internal]]
+        parts.append(seg_p)
+    seg = ct.Segments.concatenate(parts)
+    node_class = np.zeros(n, np.int64)
+    node_class[nr:] = ct.CLASS_PARTICLE
+    contact_on, mu_matrix = ct.default_class_tables(float(config["friction"]["particle"]))
+    mu_node = np.zeros(n)
+    mu_node[nr:] = float(config["friction"]["particle"])
+    mu_node[:nr] = float(config["friction"].get("wheel_rail", 0.0))
+    wheel_nodes = np.concatenate([rail.top_nodes, np.arange(nr, n)]).astype(np.int64)
+    work = ct.allocate_pair_work(n, seg.n)
+    capture = float(sim["contact_capture"])
+    skin = float(sim["contact_skin"])
+    ext_tol = float(sim.get("contact_ext_tol", 0.25 * h_ref))
+    coh_conn = solver.coh.conn
+    # node-to-segment penalty: the cohesive normal stiffness (N/mm^3), so a face's
+    # normal compression carries on unchanged when its cohesive element is deleted
+    coef_seg = np.full(n, float(config["cohesive"]["k_n"]) * float(sim["segment_penalty_factor"]))
+    # a particle node on the rail gets the wheel's pressure penalty (and the rail ranks
+    # first among its candidates): the fragments there carry the Hertz pressure (~3 GPa),
+    # which the fragment penalty k_n would let sink half an element deep
+    k_class = np.ones((2, 2))
+    k_class[ct.CLASS_PARTICLE, ct.CLASS_RAIL] = float(coef[-1]) / float(coef_seg[-1])
+    cd = ContactData(
+        wheel_nodes, coef * l_max, np.zeros(n), np.zeros(n), coef_seg, np.zeros(n), np.zeros(n),
+        np.ones(n), mu_node, np.zeros(n), np.zeros((n, 2)),
+        np.zeros((n, 2)), seg.nodes, seg.active(), seg.excl, seg.cls, seg.cohesive,
+        node_class, contact_on, mu_matrix, np.arange(n, dtype=np.int64),
+        np.full((n, 2), -1, np.int64), np.ones(coh.shape[0], np.bool_), capture, ext_tol, skin, 0.0,
+        work.node_mark, work.cell_start, work.cell_fill, work.cell_items, work.seg_list,
+        work.seg_geom, work.node_normal, work.slave_nodes, work.pair_ptr, work.pair_seg,
+        work.x_ref, work.meta, work.fmeta, np.full((n, 2), -2.0), k_class, np.zeros(n),
+        zeta,
+    )
+    refresh_surfaces(nodes, coh_conn, np.zeros(coh.shape[0], np.bool_), cd)
+    w = config["wheel"]
+    ref = w.get("slip_reference_travel", 110.0)
+    slip_factor = w["slip_rotation"] * w["radius"] / ref if operation == "traction" else 0.0
+    wp = WheelParams(
+        float(w["radius"]), float(sim["wheel_mass"]), float(w["load"]),
+        float(sim["load_ramp_time"]), float(sim["preload_time"]), float(sim["accel_time"]),
+        float(sim["wheel_speed"]), float(slip_factor), float(sim["preload_damping"]),
+    )
+    return WheelRailSetup(
+        config, case, solver, nr, mr,
+        pm.triangles + nr if pm is not None else np.zeros((0, 3), np.int64),
+        int(coh.shape[0]), wp, cd, rail.top_nodes.astype(np.int64), added, dt_contact,
+    )
+
+
+def _contact_mass_scaling(materials, mat_id, tri, base_mass, k_max, target, safety):
+    """Scale the density of triangles at nodes whose contact spring is too stiff.
+
+    A node of mass ``m`` with penalty ``k`` is stable for ``dt <= 2 sqrt(m / k)``; to
+    reach ``target / safety`` it needs ``m >= k (target / (2 safety))^2``. Each
+    triangle takes the largest factor of its nodes, rounded up to a power of
+    2^(1/4), so every node gets at least its factor; each (material, factor) pair is
+    one row of the returned material table.
+
+    Returns the material table (rows ``[E, nu, rho]``) and the new material ids.
+    """
+    if not target:
+        return materials, mat_id
+    need = k_max * (float(target) / (2.0 * safety)) ** 2
+    node_factor = np.maximum(1.0, need / np.maximum(base_mass, 1e-300))
+    tri_factor = node_factor[tri].max(axis=1)
+    level = np.ceil(np.log2(tri_factor) * 4.0 - 1e-9).astype(np.int64)
+    level = np.maximum(level, 0)
+    keys = mat_id * 1000 + level
+    uniq, new_id = np.unique(keys, return_inverse=True)
+    rows = []
+    for key in uniq:
+        base = materials[key // 1000].copy()
+        base[2] *= 2.0 ** ((key % 1000) / 4.0)
+        rows.append(base)
+    return np.array(rows), new_id.astype(np.int64)
+
+
+def _areas(nodes, tri):
+    p = nodes[tri]
+    e1 = p[:, 1] - p[:, 0]
+    e2 = p[:, 2] - p[:, 0]
+    return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+
+
+def grow_pairs(cd: tuple, n_needed: int) -> tuple:
+    """A ContactData with a longer pair list."""
+    return cd._replace(pair_seg=np.zeros(int(1.5 * n_needed) + 16, np.int64))
+
+
+def initial_wheel_state(setup: WheelRailSetup) -> np.ndarray:
+    ws = np.zeros(W_SIZE)
+    ws[W_Y] = setup.wp.radius
+    return ws
+
+
+def config_hash(config: dict) -> str:
+    """Short SHA-256 of the config (sorted JSON)."""
+    return hashlib.sha256(json.dumps(config, sort_keys=True, default=str).encode()).hexdigest()[:16]

@@ -1,0 +1,278 @@
+"""Wheel-rail step kernels: the rigid wheel's motion, contact forces and surface updates (numba).
+
+Units: mm, N, MPa, t, s; energy mJ.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numba
+import numpy as np
+
+from sandrepro import contact as ct
+from sandrepro.solver import explicit as ex
+
+# Wheel state ``ws`` (float64 array) layout.
+W_X, W_Y, W_VY, W_THETA, W_FX, W_FY, W_MZ, W_S, W_OMEGA, W_VX = range(10)
+
+
+W_WORK, W_DAMP, W_FRICTION, W_MAXPEN, W_NCONTACT, W_REBUILDS, W_E_PEN, W_E_STICK = range(10, 18)
+
+
+W_P_DX, W_P_DTH, W_P_DY, W_P_FX0, W_P_MZ0, W_P_L0, W_P_L1, W_P_REBUILD = range(18, 26)
+
+
+W_PENDING = 26
+
+
+W_PEN_WHEEL, W_PEN_RAIL, W_PEN_FRAGMENT, W_OVERLAP_RAIL, W_OVERLAP_FRAGMENT = range(27, 32)
+
+
+W_SIZE = 32
+
+
+WheelParams = namedtuple(
+    "WheelParams",
+    "radius mass load load_ramp_time preload_time accel_time speed slip_factor damping",
+)
+
+
+ContactData = namedtuple(
+    "ContactData",
+    "wheel_nodes coef_node k_node kt_node coef_seg k_seg kt_seg k_scale mu_node l_trib slip_wheel "
+    "slip_seg "
+    "seg_nodes seg_active seg_excl seg_class seg_cohesive node_class contact_on mu_matrix "
+    "node_group glue coh_alive capture ext_tol skin cell_size "
+    "node_mark cell_start cell_fill cell_items seg_list seg_geom node_normal slave_nodes "
+    "pair_ptr pair_seg x_ref meta fmeta pen_off k_class kt_used contact_damping",
+)
+
+
+@numba.njit(cache=True)
+def wheel_kinematics(t, wp):
+    """Travel s (mm), speed v_x (mm/s), rotation (rad), angular speed (rad/s) at time t (s)."""
+    if t <= wp.preload_time:
+        return 0.0, 0.0, 0.0, 0.0
+    amp, _, d = ex.smooth_step(t - wp.preload_time, wp.accel_time)
+    s = wp.speed * d
+    vx = wp.speed * amp
+    return s, vx, -wp.slip_factor * s / wp.radius, -wp.slip_factor * vx / wp.radius
+
+
+@numba.njit(cache=True)
+def refresh_surfaces(x, coh_conn, deleted, cd, k_n=0.0, thickness=1.0):
+    """After deletions: activate the exposed faces, regroup glued nodes, update penalties.
+
+    The node copies of a cohesive element deleted now (``deleted`` but still alive
+    in ``cd.coh_alive``) get a soft node-to-segment penalty: each of the two passes
+    carries ``k_n w / 2`` (``w`` = half the element's length times the thickness),
+    so that the two passes together take over exactly the compression the element
+    carried at its node pair (``k_n w``). ``cd.k_scale`` holds that reduction
+    (``<= 1``); the contact kernel restores it to 1 as soon as the node is out of
+    contact, where a change of stiffness does no work. ``k_n <= 0`` takes
+    ``cd.coef_seg`` for ``k_n``.
+    """
+    n = cd.k_seg.shape[0]
+    # absolute soft stiffness held so far (kt_seg as scratch)
+    for i in range(n):
+        cd.kt_seg[i] = cd.k_seg[i] * cd.k_scale[i] if cd.k_scale[i] < 1.0 else 0.0
+    for e in range(coh_conn.shape[0]):
+        if deleted[e] and cd.coh_alive[e]:
+            i1 = coh_conn[e, 0]
+            i2 = coh_conn[e, 1]
+            i3 = coh_conn[e, 2]
+            i4 = coh_conn[e, 3]
+            tx = 0.5 * (x[i2, 0] + x[i3, 0] - x[i1, 0] - x[i4, 0])
+            ty = 0.5 * (x[i2, 1] + x[i3, 1] - x[i1, 1] - x[i4, 1])
+            w = 0.5 * math.sqrt(tx * tx + ty * ty) * thickness
+            for i in (i1, i2, i3, i4):
+                kn = k_n if k_n > 0.0 else cd.coef_seg[i]
+                cd.kt_seg[i] += 0.5 * kn * w
+                cd.k_scale[i] = -1.0
+                # the faces carry the element's compression at once (no pick-up offset)
+                cd.pen_off[i, 0] = 0.0
+                cd.pen_off[i, 1] = -2.0
+    for e in range(coh_conn.shape[0]):
+        cd.coh_alive[e] = not deleted[e]
+    ct.update_segment_active(cd.seg_cohesive, cd.coh_alive, cd.seg_active)
+    ct.glue_groups(coh_conn, cd.coh_alive, cd.node_group)
+    ct.glue_partners(coh_conn, cd.coh_alive, cd.glue)
+    ct.tributary_lengths(x, cd.seg_nodes, cd.seg_active, cd.l_trib)
+    for i in range(n):
+        # wheel contact: a fixed stiffness per node (coef_node, N/mm), so a node copy
+        # with no free face yet still resists the wheel and is never found deep inside
+        cd.k_node[i] = cd.coef_node[i]
+        cd.kt_node[i] = cd.coef_node[i]
+        cd.k_seg[i] = cd.coef_seg[i] * cd.l_trib[i]
+        if cd.k_scale[i] < 1.0:
+            soft = cd.kt_seg[i]
+            cd.k_scale[i] = min(1.0, soft / cd.k_seg[i]) if cd.k_seg[i] > 0.0 else 1.0
+        cd.kt_seg[i] = cd.k_seg[i]
+
+
+@numba.njit(cache=True)
+def hand_over_compression(x, coh_conn, deleted, coh_alive, dissipated, k_n, thickness):
+    """Book the compression energy of elements deleted now as handed over, not dissipated.
+
+    The cohesive kernel adds an element's recoverable energy to its dissipation when
+    it deletes it; the compressive part ``k_n <-d_n>^2 w / 2`` at each node pair is
+    taken over by the contact penalty of the faces (:func:`refresh_surfaces`), which
+    stores it again, so it is taken back out of ``dissipated`` here. Returns the
+    energy handed over (mJ).
+    """
+    total = 0.0
+    for e in range(coh_conn.shape[0]):
+        if not (deleted[e] and coh_alive[e]):
+            continue
+        i1 = coh_conn[e, 0]
+        i2 = coh_conn[e, 1]
+        i3 = coh_conn[e, 2]
+        i4 = coh_conn[e, 3]
+        tx = 0.5 * (x[i2, 0] + x[i3, 0] - x[i1, 0] - x[i4, 0])
+        ty = 0.5 * (x[i2, 1] + x[i3, 1] - x[i1, 1] - x[i4, 1])
+        length = math.sqrt(tx * tx + ty * ty)
+        if length <= 0.0:
+            continue
+        nx = -ty / length
+        ny = tx / length
+        dn1 = min((x[i4, 0] - x[i1, 0]) * nx + (x[i4, 1] - x[i1, 1]) * ny, 0.0)
+        dn2 = min((x[i3, 0] - x[i2, 0]) * nx + (x[i3, 1] - x[i2, 1]) * ny, 0.0)
+        ee = 0.5 * k_n * 0.5 * length * thickness * (dn1 * dn1 + dn2 * dn2)
+        ee = min(ee, dissipated[e])
+        dissipated[e] -= ee
+        total += ee
+    return total
+
+
+@numba.njit(cache=True)
+def finish_step(dt, st, acc, ws, wp, cd, mass):
+    """Contact forces, preload damping and the wheel's work of the pending step.
+
+    Returns 0, or ``-n_needed`` when the pair list overflowed (nothing changed:
+    grow ``pair_seg`` and call again).
+    """
+    wf = np.zeros(3)
+    centre = np.array([ws[W_X], ws[W_Y]])
+    wvel = np.array([ws[W_VX], ws[W_VY]])
+    rebuild = ws[W_P_REBUILD] > 0.0
+    # node-to-segment first: on overflow nothing has been added yet
+    pen_s, n_s, rebuilt, e_ps, e_ss, d_s = ct.segment_contact_step(
+        st.x, st.v, dt, cd.seg_nodes, cd.seg_active, cd.seg_excl, cd.seg_class,
+        cd.node_class, cd.contact_on, cd.mu_matrix, cd.k_class, cd.glue, cd.k_seg, cd.kt_seg,
+        cd.k_scale,
+        cd.capture, cd.ext_tol, cd.skin, cd.cell_size, rebuild, cd.node_mark,
+        cd.cell_start, cd.cell_fill, cd.cell_items, cd.seg_list, cd.seg_geom,
+        cd.node_normal, cd.slave_nodes, cd.pair_ptr, cd.pair_seg, cd.x_ref, cd.meta,
+        cd.fmeta, cd.slip_seg, st.f, cd.pen_off, cd.kt_used, mass, cd.contact_damping)
+    if n_s < 0:
+        return n_s
+    pen_w, n_w, e_pw, e_sw, d_w = ct.wheel_contact_forces(
+        st.x, st.v, cd.wheel_nodes, centre, wp.radius, wvel, ws[W_OMEGA], cd.k_node,
+        cd.kt_node, cd.mu_node, cd.slip_wheel, dt, st.f, wf, mass, cd.contact_damping)
+    if acc[ex.ACC_TIME] <= wp.preload_time:
+        c = wp.damping
+        e = 0.0
+        for i in range(st.f.shape[0]):
+            fx = c * mass[i] * st.v[i, 0]
+            fy = c * mass[i] * st.v[i, 1]
+            st.f[i, 0] -= fx
+            st.f[i, 1] -= fy
+            e += (fx * st.v[i, 0] + fy * st.v[i, 1]) * dt
+        ws[W_DAMP] += e
+    # trapezoidal work of the agents driving the wheel: -F_x dx - M_z dtheta - N dy
+    ws[W_WORK] += (-0.5 * (ws[W_P_FX0] + wf[0]) * ws[W_P_DX]
+                   - 0.5 * (ws[W_P_MZ0] + wf[2]) * ws[W_P_DTH]
+                   - 0.5 * (ws[W_P_L0] + ws[W_P_L1]) * ws[W_P_DY])
+    ws[W_FX] = wf[0]
+    ws[W_FY] = wf[1]
+    ws[W_MZ] = wf[2]
+    ws[W_MAXPEN] = max(ws[W_MAXPEN], pen_w, pen_s)
+    ws[W_PEN_WHEEL] = max(ws[W_PEN_WHEEL], pen_w)
+    ws[W_PEN_RAIL] = max(ws[W_PEN_RAIL], cd.fmeta[ct.FMETA_PEN_RAIL])
+    ws[W_PEN_FRAGMENT] = max(ws[W_PEN_FRAGMENT], cd.fmeta[ct.FMETA_PEN_PARTICLE])
+    ws[W_OVERLAP_RAIL] = max(ws[W_OVERLAP_RAIL], cd.fmeta[ct.FMETA_OVERLAP_RAIL])
+    ws[W_OVERLAP_FRAGMENT] = max(ws[W_OVERLAP_FRAGMENT], cd.fmeta[ct.FMETA_OVERLAP_PARTICLE])
+    ws[W_NCONTACT] = n_w + n_s
+    ws[W_E_PEN] = e_pw + e_ps
+    ws[W_E_STICK] = e_sw + e_ss
+    ws[W_FRICTION] += d_w + d_s
+    if rebuilt:
+        ws[W_REBUILDS] += 1.0
+    ws[W_PENDING] = 0.0
+    acc[ex.ACC_STEP] += 1.0
+    return 0
+
+
+@numba.njit(cache=True)
+def start_step(dt, bulk, coh, pl, st, acc, ws, wp, cd):
+    """Kick-drift nodes and wheel, bulk and cohesive forces; contact is left pending."""
+    t0 = acc[ex.ACC_TIME]
+    t1 = t0 + dt
+    lam0, _, _ = ex.smooth_step(t0, wp.load_ramp_time)
+    lam1, _, _ = ex.smooth_step(t1, wp.load_ramp_time)
+    # nodes: kick and drift with the total force at x^n; f zeroed
+    ex._kick_drift(st.x, st.v, st.f, bulk.inv_mass, dt)
+    # wheel y: leapfrog under contact force, load and (preload) damping
+    fy = ws[W_FY] - lam0 * wp.load
+    if t0 < wp.preload_time:
+        vy = ws[W_VY]
+        fy -= wp.damping * wp.mass * vy
+        ws[W_DAMP] += wp.damping * wp.mass * vy * vy * dt
+    ws[W_VY] += dt * fy / wp.mass
+    dy = dt * ws[W_VY]
+    s1, vx1, th1, om1 = wheel_kinematics(t1, wp)
+    ws[W_P_DX] = s1 - ws[W_S]
+    ws[W_P_DTH] = th1 - ws[W_THETA]
+    ws[W_P_DY] = dy
+    ws[W_P_FX0] = ws[W_FX]
+    ws[W_P_MZ0] = ws[W_MZ]
+    ws[W_P_L0] = lam0 * wp.load
+    ws[W_P_L1] = lam1 * wp.load
+    ws[W_X] += s1 - ws[W_S]
+    ws[W_Y] += dy
+    ws[W_S] = s1
+    ws[W_THETA] = th1
+    ws[W_OMEGA] = om1
+    ws[W_VX] = vx1
+    acc[ex.ACC_TIME] = t1
+    n_del0 = acc[ex.ACC_N_DELETED]
+    acc[ex.ACC_E_VISC] += ex._forces(bulk, coh, pl, st, acc, dt)
+    ws[W_P_REBUILD] = 0.0
+    if acc[ex.ACC_N_DELETED] != n_del0:
+        k_n = coh.params[0, 0]
+        thick = coh.params[0, 7]
+        hand_over_compression(st.x, coh.conn, st.deleted, cd.coh_alive, st.dissipated, k_n, thick)
+        refresh_surfaces(st.x, coh.conn, st.deleted, cd, k_n, thick)
+        ws[W_P_REBUILD] = 1.0
+    ws[W_PENDING] = 1.0
+
+
+@numba.njit(cache=True)
+def run_chunk(n_steps, dt, bulk, coh, pl, st, acc, ws, wp, cd, travel_end):
+    """Advance up to ``n_steps`` steps (stopping once the travel reaches ``travel_end``).
+
+    Returns ``(steps_done, status)``; status ``-n`` means the contact pair list
+    overflowed mid-step (grow it, call :func:`finish_step`, then go on).
+    """
+    for k in range(n_steps):
+        start_step(dt, bulk, coh, pl, st, acc, ws, wp, cd)
+        status = finish_step(dt, st, acc, ws, wp, cd, bulk.mass)
+        if status < 0:
+            return k, status
+        if ws[W_S] >= travel_end:
+            return k + 1, 1
+    return n_steps, 0
+
+
+#: Names of the wheel-state slots (failure messages).
+WS_NAMES = (
+    "x", "y", "v_y", "rotation", "F_x", "F_y", "M_z", "travel", "angular speed", "v_x",
+    "work", "damping energy", "friction energy", "max penetration", "contacts", "rebuilds",
+    "penalty energy", "stick energy", "pending dx", "pending drotation", "pending dy",
+    "pending F_x", "pending M_z", "pending load 0", "pending load 1", "pending rebuild",
+    "pending", "max penetration wheel", "max penetration rail", "max penetration fragment",
+    "max overlap rail", "max overlap fragment",
+)
+assert len(WS_NAMES) == W_SIZE
