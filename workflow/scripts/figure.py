@@ -17,8 +17,8 @@ with rule_log(snakemake.log[0]):
     outputs = [snakemake.output.png, snakemake.output.pdf]
     inp = snakemake.input
     if name == "fig01":
-        from sandrepro.geometry.case_layout import rail_mesh
         from sandrepro.figures import fig01_model
+        from sandrepro.geometry.case_layout import rail_mesh
         from sandrepro.io.mesh_files import read_particle_mesh
 
         config = snakemake.params.config

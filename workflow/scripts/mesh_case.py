@@ -1,18 +1,17 @@
 """Rule mesh_case: the particles of one case, placed on the rail (VTU and Abaqus .inp)."""
 
 from sandrepro.geometry.case_layout import case_particle_mesh
+from sandrepro.io.atomic import rule_log, write_json
 from sandrepro.io.mesh_files import write_mesh
-from sandrepro.io.atomic import atomic_path, rule_log, write_json
 
 snakemake = snakemake  # noqa: F821  (injected by Snakemake)
 
 with rule_log(snakemake.log[0]):
     config = snakemake.params.config
     mesh = case_particle_mesh(config, snakemake.wildcards.case)
-    with atomic_path(snakemake.output.mesh) as tmp:
-        write_mesh(mesh, tmp)
-    with atomic_path(snakemake.output.inp) as tmp:
-        write_mesh(mesh, tmp, material=config["materials"]["particle"], cohesive=config["cohesive"])
+    write_mesh(mesh, snakemake.output.mesh)
+    write_mesh(mesh, snakemake.output.inp, material=config["materials"]["particle"],
+               cohesive=config["cohesive"])
     summary = {
         "case": snakemake.wildcards.case,
         "n_particles": mesh.n_particles,

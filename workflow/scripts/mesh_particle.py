@@ -2,8 +2,8 @@
 
 from sandrepro.geometry.case_layout import paper_count, single_particle_mesh
 from sandrepro.geometry.meshing import ParticleSpec
+from sandrepro.io.atomic import rule_log, write_json
 from sandrepro.io.mesh_files import write_mesh
-from sandrepro.io.atomic import atomic_path, rule_log, write_json
 
 snakemake = snakemake  # noqa: F821  (injected by Snakemake)
 
@@ -11,8 +11,7 @@ with rule_log(snakemake.log[0]):
     spec = ParticleSpec(**snakemake.params.spec)
     config = {"mesh": snakemake.params.mesh, "particles": snakemake.params.particles}
     mesh = single_particle_mesh(config, spec)
-    with atomic_path(snakemake.output.mesh) as tmp:
-        write_mesh(mesh, tmp)
+    write_mesh(mesh, snakemake.output.mesh)
     summary = {
         "particle": snakemake.wildcards.particle,
         "major_mm": spec.major,

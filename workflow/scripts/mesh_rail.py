@@ -1,16 +1,15 @@
 """Rule mesh_rail: the graded rail mesh."""
 
 from sandrepro.geometry.case_layout import rail_mesh
+from sandrepro.io.atomic import rule_log, write_json
 from sandrepro.io.mesh_files import write_mesh
-from sandrepro.io.atomic import atomic_path, rule_log, write_json
 
 snakemake = snakemake  # noqa: F821  (injected by Snakemake)
 
 with rule_log(snakemake.log[0]):
     config = {"rail": snakemake.params.rail, "mesh": snakemake.params.mesh}
     rail = rail_mesh(config)
-    with atomic_path(snakemake.output.mesh) as tmp:
-        write_mesh(rail, tmp)
+    write_mesh(rail, snakemake.output.mesh)
     lengths = rail.edge_lengths()
     summary = {
         "n_triangles": rail.n_triangles,

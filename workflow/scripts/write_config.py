@@ -3,11 +3,10 @@
 import yaml
 
 from sandrepro.config import validate
-from sandrepro.io.atomic import atomic_path, rule_log
+from sandrepro.io.atomic import rule_log, write_text
 
 snakemake = snakemake  # noqa: F821  (injected by Snakemake)
 
 with rule_log(snakemake.log[0]):
     config = validate(snakemake.params.config)
-    with atomic_path(snakemake.output[0]) as tmp:
-        tmp.write_text(yaml.safe_dump(config, sort_keys=False))
+    write_text(yaml.safe_dump(config, sort_keys=False), snakemake.output[0])

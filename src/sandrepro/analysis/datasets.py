@@ -19,9 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import subprocess
-import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
@@ -29,6 +27,7 @@ import numpy as np
 import xarray as xr
 
 from sandrepro import __version__
+from sandrepro.io.atomic import atomic_path
 from sandrepro.io.run_files import HISTORY_UNITS
 
 #: Studies of the paper (section 3): particle size, particle shape, particle number.
@@ -469,26 +468,18 @@ def select_operation(ds: xr.Dataset, operation: str) -> xr.Dataset:
 
 
 def write_dataset(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write ``ds`` as netCDF-4 under a temporary name in the same folder, then rename.
+    """Write ``ds`` as netCDF-4 to ``path`` atomically (:func:`sandrepro.io.atomic.atomic_path`).
 
     Float variables are zlib-compressed (through xarray's ``encoding``).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     encoding = {
         v: {"zlib": True, "complevel": 4}
         for v in ds.data_vars
         if np.issubdtype(ds[v].dtype, np.floating)
     }
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".nc", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; a dataset is for reading
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

@@ -14,13 +14,13 @@ import html
 import json
 import os
 import re
-import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
 
 from sandrepro import __version__
+from sandrepro.io.atomic import write_text
 
 DEFAULT_TEMPLATE = Path(__file__).resolve().parents[3] / "report" / "template.md"
 
@@ -496,19 +496,6 @@ def _simple_markdown(text: str) -> str:
     return "\n".join(out)
 
 
-def _write_text(text: str, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def build_report(
     datasets: Mapping,
     claims: list[dict],
@@ -572,7 +559,7 @@ def build_report(
             build_elapsed_s(build_stamp)),
     }
     md = render(text, values)
-    _write_text(md, out_md)
+    write_text(md, out_md)
     if out_html is not None:
-        _write_text(markdown_to_html(md), Path(out_html))
+        write_text(markdown_to_html(md), Path(out_html))
     return md

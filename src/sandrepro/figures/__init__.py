@@ -6,10 +6,10 @@ writes ``<stem>.png`` and ``<stem>.pdf`` atomically.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from contextlib import contextmanager
 from pathlib import Path
+
+from sandrepro.io.atomic import atomic_path
 
 STYLE = Path(__file__).with_name("sandrepro.mplstyle")
 
@@ -27,16 +27,8 @@ def paper_style():
 
 
 def save(fig, outputs: list[str | Path]) -> None:
-    """Save ``fig`` to each path (format from its suffix) under a temporary name, then rename."""
+    """Save ``fig`` to each path (format from its suffix), each atomically."""
     for out in outputs:
         out = Path(out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=out.suffix, dir=out.parent)
-        os.close(fd)
-        try:
+        with atomic_path(out) as tmp:
             fig.savefig(tmp, format=out.suffix.lstrip("."))
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, out)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise

@@ -1,4 +1,11 @@
-"""Small helpers for workflow scripts: logging to the rule's log, atomic JSON."""
+"""Atomic file writes, and the log of a workflow rule.
+
+Every file sandrepro writes goes through :func:`atomic_path`: the writer fills a
+temporary file beside the target (``.<name>.<random>.tmp``), which is renamed onto the
+target only when the writer succeeded. A reader, or a workflow interrupted at any moment,
+sees the old file or the new one, never half a file; what a killed writer leaves is a
+hidden temporary that :func:`stale_temporaries` finds.
+"""
 
 from __future__ import annotations
 
@@ -6,9 +13,77 @@ import contextlib
 import json
 import logging
 import os
-import sys
 import tempfile
+import traceback
+from collections.abc import Iterator
 from pathlib import Path
+
+#: Suffix of the temporary files of :func:`atomic_path`.
+TEMPORARY_SUFFIX = ".tmp"
+#: Permissions of a finished file (``mkstemp`` makes it private; outputs are for reading).
+FILE_MODE = 0o644
+
+
+def _fsync(path: Path) -> None:
+    """Flush ``path`` (a file or a directory) to disk; ignored where the OS refuses."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path, durable: bool = False) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; on success it is renamed onto ``path``.
+
+    The temporary is ``.<name>.<random>.tmp`` in the target's folder (created if need be),
+    so the rename stays on one file system. If the block raises, the temporary is deleted
+    and ``path`` is left as it was. ``durable=True`` also flushes the file and, after the
+    rename, its folder to disk (a power cut then keeps the new file).
+    """
+    final = Path(path)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=TEMPORARY_SUFFIX,
+                                dir=final.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        if durable:
+            _fsync(tmp)
+        os.chmod(tmp, FILE_MODE)
+        os.replace(tmp, final)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    if durable:
+        _fsync(final.parent)
+
+
+def stale_temporaries(path: str | Path) -> list[Path]:
+    """Temporary files that killed writers of ``path`` (:func:`atomic_path`) left behind."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        return []
+    return sorted(path.parent.glob(f".{path.name}.*{TEMPORARY_SUFFIX}"))
+
+
+def write_text(text: str, path: str | Path) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically; returns the path."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(path)
+
+
+def write_json(data, path: str | Path) -> Path:
+    """Write ``data`` as indented JSON to ``path`` atomically; returns the path."""
+    return write_text(json.dumps(data, indent=2), path)
 
 
 @contextlib.contextmanager
@@ -27,49 +102,8 @@ def rule_log(path: str | Path | None):
             try:
                 yield
             except BaseException:
-                import traceback
-
                 traceback.print_exc(file=f)
                 raise
             finally:
                 logging.getLogger().removeHandler(handler)
 
-
-def write_json(data, path: str | Path) -> None:
-    """Write ``data`` as JSON under a temporary name, then rename into place."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def atomic_path(path: str | Path):
-    """Context manager yielding a temporary path that is renamed to ``path`` on success."""
-
-    @contextlib.contextmanager
-    def _cm():
-        final = Path(path)
-        final.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{final.stem}.", suffix=final.suffix, dir=final.parent)
-        os.close(fd)
-        try:
-            yield Path(tmp)
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, final)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-
-    return _cm()
-
-
-def log_exception_and_exit(exc: Exception) -> None:  # pragma: no cover - thin
-    print(f"error: {exc}", file=sys.stderr)
-    raise SystemExit(1)

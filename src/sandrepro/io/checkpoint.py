@@ -20,14 +20,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from sandrepro import __version__
+from sandrepro.io.atomic import atomic_path, stale_temporaries
 from sandrepro.numba_cache import package_source_hash
 
 #: Version of the checkpoint layout; a different one is refused.
@@ -85,45 +84,24 @@ def fingerprint(config: dict, case: str, **run_options) -> dict:
 
 def remove_stale(path: str | Path) -> list[Path]:
     """Delete temporary files a killed writer of ``path`` left behind; return them."""
-    path = Path(path)
-    gone = []
-    if path.parent.is_dir():
-        for p in path.parent.glob(f".{path.name}.*.tmp"):
-            p.unlink(missing_ok=True)
-            gone.append(p)
+    gone = stale_temporaries(path)
+    for p in gone:
+        p.unlink(missing_ok=True)
     return gone
 
 
 def save(path: str | Path, arrays: dict[str, np.ndarray], header: dict) -> Path:
-    """Write ``arrays`` and ``header`` to ``path`` atomically (temporary file, fsync, rename).
+    """Write ``arrays`` and ``header`` to ``path`` atomically and durably (fsync, rename).
 
     Array names may not start with ``__``. Returns the path.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     bad = [k for k in arrays if k.startswith("__")]
     if bad:
         raise ValueError(f"checkpoint array names may not start with '__': {bad}")
     blob = np.frombuffer(json.dumps(header, sort_keys=True).encode(), dtype=np.uint8)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **{HEADER_KEY: blob}, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    try:  # make the rename itself durable (a power cut after it keeps the new file)
-        dfd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
-    except OSError:
-        pass
-    return path
+    with atomic_path(path, durable=True) as tmp, open(tmp, "wb") as f:
+        np.savez(f, **{HEADER_KEY: blob}, **arrays)
+    return Path(path)
 
 
 def load(path: str | Path) -> tuple[dict, dict[str, np.ndarray]]:

@@ -18,8 +18,11 @@ import numpy as np
 
 from sandrepro.geometry.cohesive_insertion import CohesiveMesh
 from sandrepro.geometry.meshing import RailMesh
+from sandrepro.io.atomic import atomic_path
 
 PARAVIEW_SUFFIXES = (".vtu",)
+#: meshio format name of the ParaView files.
+VTU_FORMAT = "vtu"
 ABAQUS_SUFFIX = ".inp"
 
 
@@ -122,18 +125,20 @@ def read_abaqus(path: str | Path) -> meshio.Mesh:
 
 
 def write_mesh(mesh: CohesiveMesh | RailMesh, path: str | Path, **abaqus_options) -> None:
-    """Write by suffix: ``.vtu`` (ParaView) or ``.inp`` (Abaqus, particles only)."""
+    """Write by suffix, atomically: ``.vtu`` (ParaView) or ``.inp`` (Abaqus, particles only)."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ABAQUS_SUFFIX:
         if not isinstance(mesh, CohesiveMesh):
             raise ValueError("Abaqus export is for particle meshes (CPE3 + COH2D4)")
-        write_abaqus(mesh, path, **abaqus_options)
+        with atomic_path(path) as tmp:
+            write_abaqus(mesh, tmp, **abaqus_options)
         return
     if suffix not in PARAVIEW_SUFFIXES:
         raise ValueError(f"unsupported mesh suffix {suffix!r}; use .vtu or .inp")
     m = rail_to_meshio(mesh) if isinstance(mesh, RailMesh) else to_meshio(mesh)
-    meshio.write(str(path), m)
+    with atomic_path(path) as tmp:
+        meshio.write(str(tmp), m, file_format=VTU_FORMAT)
 
 
 def read_particle_mesh(path: str | Path) -> CohesiveMesh:
