@@ -9,6 +9,7 @@ from synthetic_runs import Curve, RunSpec, case_info, paper_like_specs, write_ru
 
 import sandrepro
 from sandrepro.analysis import datasets as datasets
+from sandrepro.io import provenance
 
 
 def _size_specs():
@@ -158,5 +159,5 @@ def test_case_info_from_the_paper_config(paper_config):
     assert info["number_case2_braking"] == {"major_mm": 1.0, "minor_mm": 1.0,
                                             "particle_count": 4}
     assert info["shape_3to1_traction"]["major_mm"] == pytest.approx(1.8)
-    assert len(datasets.hash_config(paper_config)) == 16
-    assert datasets.hash_config(paper_config) == datasets.hash_config(dict(paper_config))
+    assert len(provenance.config_hash(paper_config)) == 16
+    assert provenance.config_hash(paper_config) == provenance.config_hash(dict(paper_config))

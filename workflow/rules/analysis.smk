@@ -2,7 +2,7 @@
 # Needs the simulation rule (simulate.smk) that writes results/runs/{case}.nc.
 
 from sandrepro.analysis.datasets import case_info as _case_info
-from sandrepro.analysis.datasets import hash_config as _hash_config
+from sandrepro.io.provenance import config_hash as _config_hash
 
 #: Where the simulation stage writes one run file per case (docs/run_output.md).
 RUN_FILE = "results/runs/{case}.nc"
@@ -12,7 +12,7 @@ GRID_STEP_MM = 0.5
 
 _CASES = sandrepro_config.cases(config)
 STUDIES = [s for s in ("size", "shape", "number") if any(c.study == s for c in _CASES.values())]
-CONFIG_HASH = _hash_config(config)
+CONFIG_HASH = _config_hash(config)
 
 
 def study_cases(study):

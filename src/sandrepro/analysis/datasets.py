@@ -17,9 +17,7 @@ Units: mm, N, s, mJ; ``mu`` and the other ratios are dimensionless (``"1"``).
 
 from __future__ import annotations
 
-import hashlib
 import json
-import subprocess
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
@@ -28,6 +26,7 @@ import xarray as xr
 
 from sandrepro import __version__
 from sandrepro.io.atomic import atomic_path
+from sandrepro.io.provenance import git_commit
 from sandrepro.io.run_files import HISTORY_UNITS
 
 #: Studies of the paper (section 3): particle size, particle shape, particle number.
@@ -85,37 +84,6 @@ CASE_ATTRIBUTES: dict[str, tuple[str, str]] = {
 
 #: Per-case provenance strings taken from the run file's global attributes.
 CASE_PROVENANCE = ("sandrepro_version", "git_commit", "config_hash")
-
-
-# --- provenance ----------------------------------------------------------------------------------
-
-
-def git_commit(path: str | Path | None = None) -> str:
-    """Commit hash of the repository holding ``path`` (this package by default).
-
-    ``-dirty`` is appended when tracked files differ from the commit; ``"unknown"`` when git
-    or the repository is not available (an installed wheel).
-    """
-    where = Path(path) if path is not None else Path(__file__).resolve().parent
-    try:
-        head = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True, timeout=10
-        )
-        if head.returncode != 0:
-            return "unknown"
-        commit = head.stdout.strip()
-        dirty = subprocess.run(
-            ["git", "diff", "--quiet", "HEAD", "--"], cwd=where, capture_output=True, timeout=10
-        )
-        return commit + ("-dirty" if dirty.returncode == 1 else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
-def hash_config(config: Mapping) -> str:
-    """Short SHA-256 (16 hex digits) of a config mapping, independent of key order."""
-    text = json.dumps(config, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def case_info(config: Mapping) -> dict[str, dict]:
@@ -320,7 +288,8 @@ def study_dataset(
     travel_mm : float
         End of the grid (mm), the configured wheel travel.
     config_hash : str
-        Hash of the configuration that produced the runs (:func:`hash_config`).
+        Hash of the configuration that produced the runs
+        (:func:`sandrepro.io.provenance.config_hash`).
     case_info : mapping, optional
         ``{case name: {"major_mm", "minor_mm", "particle_count"}}`` (:func:`case_info`);
         stored as per-case coordinates when given.

@@ -21,6 +21,7 @@ import numpy as np
 
 from sandrepro import __version__
 from sandrepro.io.atomic import write_text
+from sandrepro.io.provenance import git_commit
 
 DEFAULT_TEMPLATE = Path(__file__).resolve().parents[3] / "report" / "template.md"
 
@@ -385,8 +386,6 @@ def figures_section(figures: Mapping[str, str | Path], report_dir: str | Path) -
 
 def provenance_section(datasets: Mapping, extra: Mapping | None = None) -> str:
     """Versions, commits and config hashes of the report and of each study dataset."""
-    from sandrepro.analysis.datasets import git_commit
-
     rows = [("report", __version__, git_commit(), (extra or {}).get("config_hash", "unknown"))]
     for study in sorted(datasets):
         ds = datasets[study]

@@ -18,7 +18,6 @@ float64 reads back bit for bit. Units are those of the arrays' owners (mm, N, s,
 
 from __future__ import annotations
 
-import hashlib
 import json
 import zipfile
 from pathlib import Path
@@ -27,6 +26,7 @@ import numpy as np
 
 from sandrepro import __version__
 from sandrepro.io.atomic import atomic_path, stale_temporaries
+from sandrepro.io.provenance import ANALYSIS_ONLY_BLOCKS, config_hash
 from sandrepro.numba_cache import package_source_hash
 
 #: Version of the checkpoint layout; a different one is refused.
@@ -36,7 +36,7 @@ SUFFIX = ".ckpt.npz"
 #: Array name of the JSON header inside the ``.npz``.
 HEADER_KEY = "__header__"
 #: Config blocks that do not change the results (left out of the config hash).
-NEUTRAL_BLOCKS = ("robustness", "sensitivity")
+NEUTRAL_BLOCKS = ("robustness", "sensitivity", *ANALYSIS_ONLY_BLOCKS)
 
 
 class CheckpointError(ValueError):
@@ -58,13 +58,6 @@ def source_hash() -> str:
     return package_source_hash()[:16]
 
 
-def physics_config_hash(config: dict) -> str:
-    """Short SHA-256 of the config without the blocks that do not change the results."""
-    kept = {k: v for k, v in config.items() if k not in NEUTRAL_BLOCKS}
-    text = json.dumps(kept, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
 def fingerprint(config: dict, case: str, **run_options) -> dict:
     """What a checkpoint must match to be resumed (JSON-serialisable dict).
 
@@ -75,7 +68,7 @@ def fingerprint(config: dict, case: str, **run_options) -> dict:
         "format": FORMAT,
         "sandrepro_version": __version__,
         "source_hash": source_hash(),
-        "config_hash": physics_config_hash(config),
+        "config_hash": config_hash(config, NEUTRAL_BLOCKS),
         "case": case,
     }
     out.update({k: run_options[k] for k in sorted(run_options)})

@@ -5,13 +5,11 @@ Written with :func:`sandrepro.solver.history.write_netcdf` (atomic).
 
 from __future__ import annotations
 
-import subprocess
-from pathlib import Path
-
 import numpy as np
 import xarray as xr
 
 from sandrepro import __version__
+from sandrepro.io.provenance import git_commit
 
 #: Every time history of a run file: name -> (units, long_name). The one registry: the study
 #: datasets (:data:`sandrepro.analysis.datasets.HISTORY_VARIABLES`) take theirs from it.
@@ -48,16 +46,6 @@ HISTORY_UNITS = {
     "max_overlap_fragment": ("mm", "largest fragment-fragment overlap (a node inside the other body) so far"),
     "n_contacts": ("1", "active contacts"),
 }
-
-
-def git_commit() -> str:
-    """Commit of the source tree, or ``unknown``."""
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(__file__).parent, timeout=5)
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 def run_dataset(rows: list[dict], snaps: list[dict], units: dict, attrs: dict,
