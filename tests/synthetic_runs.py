@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from sandrepro.io.run_files import units_attrs
+
 WHEEL_LOAD = 60000.0  # N
 TRAVEL = 110.0  # mm
 WHEEL_RADIUS = 500.0  # mm
@@ -148,38 +150,32 @@ def write_run(spec: RunSpec, path: Path, n_time: int = 600, seed: int = 0) -> Pa
     sign = 1.0 if spec.operation == "traction" else -1.0
     e_int = 10.0 + x
     hist = {
-        "wheel_rotation": (
-            ("rad", "wheel rotation"),
-            0.242 * x / TRAVEL if spec.operation == "traction" else np.zeros_like(x),
-        ),
-        "F_x": (("N", "tangential force on the wheel (+x)"), sign * mu * WHEEL_LOAD),
-        "F_y": (("N", "normal force on the wheel reference point"), -WHEEL_LOAD + 0 * x),
-        "M_z": (("N mm", "moment on the wheel reference point"), 0 * x),
-        "mu": (("1", "adhesion enhancement F / N"), mu),
-        "n_fragments": (("1", "number of fragments"), n_frag),
-        "mu_per_fragment": (("1", "mu / n_fragments"), mu / n_frag),
-        "fraction_deleted": (("1", "share of cohesive elements deleted"), fd),
-        "E_kinetic": (("mJ", "kinetic energy"), spec.kinetic_ratio * e_int),
-        "E_strain": (("mJ", "strain energy"), e_int),
-        "E_cohesive": (("mJ", "recoverable cohesive energy"), 0.1 * fd),
-        "E_fracture": (("mJ", "fracture energy dissipated"), 0.2 * fd),
-        "E_viscous": (("mJ", "viscous dissipation"), 0.01 * x),
-        "E_contact": (("mJ", "contact penalty energy"), 0.001 * x),
-        "E_friction": (("mJ", "frictional dissipation"), 0.05 * x),
-        "W_external": (("mJ", "external work"), 11.0 + 1.1 * x),
-        "energy_balance_error": (("1", "relative balance error"), spec.energy_error * x / TRAVEL),
-        "kinetic_to_internal": (("1", "kinetic over internal energy"), spec.kinetic_ratio + 0 * x),
-        "max_penetration": (("mm", "largest penetration so far"), spec.penetration * x / TRAVEL),
+        "wheel_rotation": 0.242 * x / TRAVEL if spec.operation == "traction" else np.zeros_like(x),
+        "F_x": sign * mu * WHEEL_LOAD,
+        "F_y": -WHEEL_LOAD + 0 * x,
+        "M_z": 0 * x,
+        "mu": mu,
+        "n_fragments": n_frag,
+        "mu_per_fragment": mu / n_frag,
+        "fraction_deleted": fd,
+        "E_kinetic": spec.kinetic_ratio * e_int,
+        "E_strain": e_int,
+        "E_cohesive": 0.1 * fd,
+        "E_fracture": 0.2 * fd,
+        "E_viscous": 0.01 * x,
+        "E_contact": 0.001 * x,
+        "E_friction": 0.05 * x,
+        "W_external": 11.0 + 1.1 * x,
+        "energy_balance_error": spec.energy_error * x / TRAVEL,
+        "kinetic_to_internal": spec.kinetic_ratio + 0 * x,
+        "max_penetration": spec.penetration * x / TRAVEL,
     }
     data_vars = {
-        k: ("time", np.asarray(v, dtype=float), {"units": u, "long_name": ln})
-        for k, ((u, ln), v) in hist.items()
+        k: ("time", np.asarray(v, dtype=float), units_attrs(k)) for k, v in hist.items()
     }
     coords = {
-        "time": ("time", time, {"units": "s", "long_name": "simulated time"}),
-        "wheel_displacement": (
-            "time", x, {"units": "mm", "long_name": "wheel-centre x travel since rolling began"}
-        ),
+        "time": ("time", time, units_attrs("time")),
+        "wheel_displacement": ("time", x, units_attrs("wheel_displacement")),
     }
     if spec.ahead_fraction is not None:
         snap_x, centres, px, frag, deleted, tris = _snapshots(spec, 6, rng)
@@ -270,7 +266,8 @@ def write_runs(specs: list[RunSpec], directory: Path) -> dict[str, list[Path]]:
 
 
 def case_info(specs: list[RunSpec]) -> dict[str, dict]:
-    """Particle axes and counts by case name, as :func:`sandrepro.analysis.datasets.case_info` gives."""
+    """Particle axes and counts by case name, as :func:`sandrepro.analysis.datasets.case_info`
+    gives."""
     axes = {"1to1": (1.0, 1.0), "2to1": (1.36, 0.68), "3to1": (1.8, 0.6), "4to1": (2.0, 0.5)}
     number = {"case1": 2.0, "case2": 1.0, "case3": 0.71}
     out = {}

@@ -31,7 +31,7 @@ def test_study_dataset_stacks_cases_on_common_grid(size_runs):
     assert list(ds.case.values) == [s.name for s in specs]
     assert list(ds.label.values) == [s.label for s in specs]
     assert list(ds.operation.values) == [s.operation for s in specs]
-    for v in datasets.HISTORY_VARIABLES:
+    for v in datasets.STACKED_HISTORIES:
         assert ds[v].dims == ("case", "wheel_displacement")
     # the interpolated curve is the synthetic one (noise 1e-6, interpolation error tiny)
     x = ds.wheel_displacement.values

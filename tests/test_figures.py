@@ -19,6 +19,7 @@ from sandrepro.figures import (
     fig11_number,
     fig12_fragments,
 )
+from sandrepro.figures.registry import FIGURES as REGISTRY
 
 
 @pytest.fixture(scope="module")
@@ -70,8 +71,8 @@ def _draw(name, data, paper_config, outputs):
         fig12_fragments.draw(sorted(runs.items()), outputs)
 
 
-FIGURES = ["fig01", "fig02", "fig04", "fig05", "fig06", "fig07", "fig08", "fig10", "fig11",
-           "fig12"]
+#: Every figure but Fig. 3 (drawn from meshes by test_workflow.py's fig03 build).
+FIGURES = [name for name, figure in REGISTRY.items() if figure.reads != "meshes"]
 
 
 @pytest.mark.parametrize("name", FIGURES)

@@ -42,36 +42,29 @@ def fig01_case():
     return next(iter(_CASES))
 
 
-#: Figure -> study dataset it needs (Figs. 5-8, 11) and the operation it draws.
-STUDY_FIGURES = {
-    "fig05": ("size", "traction", "Size", "Drawing Fig. 5 (size, traction)"),
-    "fig06": ("size", "braking", "Size", "Drawing Fig. 6 (size, braking)"),
-    "fig07": ("shape", "traction", "Shape", "Drawing Fig. 7 (shape, traction)"),
-    "fig08": ("shape", "braking", "Shape", "Drawing Fig. 8 (shape, braking)"),
-    "fig11": ("number", None, "Number", "Drawing Fig. 11 (number, traction and braking)"),
-}
+def figure_available(figure):
+    """Whether the configured cases provide the inputs of ``figure`` (a registry entry)."""
+    if figure.reads == "study":
+        return figure.study in STUDIES and (figure.operation is None or any(
+            c.study == figure.study and c.operation == figure.operation
+            for c in _CASES.values()))
+    if figure.name == "fig04":
+        return fig04_label() is not None
+    if figure.name == "fig10":
+        return "number_case2_braking" in _CASES
+    return True
 
 
 def available_figures():
     """Figures whose inputs the configured cases provide."""
-    out = ["fig01", "fig02", "fig03"]
-    if fig04_label():
-        out.append("fig04")
-    for fig, (study, op, _, _) in STUDY_FIGURES.items():
-        if study in STUDIES and (op is None or any(
-                c.study == study and c.operation == op for c in _CASES.values())):
-            out.append(fig)
-    if "number_case2_braking" in _CASES:
-        out.append("fig10")
-    out.append("fig12")
-    return sorted(out)
+    return sorted(name for name, figure in FIGURES.items() if figure_available(figure))
 
 
 def analysis_targets():
     return [
         expand("results/datasets/{study}.nc", study=STUDIES),
         "results/claims.json",
-        expand("results/figures/{fig}.{ext}", fig=available_figures(), ext=("png", "pdf")),
+        figure_files(available_figures()),
         "report/reproduction.md",
         "report/reproduction.html",
     ]
@@ -116,7 +109,7 @@ rule figure_01:
     input:
         mesh=lambda wc: f"results/meshes/cases/{fig01_case()}.vtu",
     output:
-        png=report("results/figures/fig01.png", caption="../report/fig01.rst", category="Model"),
+        png=figure_report("fig01"),
         pdf="results/figures/fig01.pdf",
     params:
         figure="fig01",
@@ -124,14 +117,14 @@ rule figure_01:
     log:
         "logs/figures/fig01.log",
     message:
-        "Drawing Fig. 1 (the model)"
+        drawing("fig01")
     script:
         "../scripts/figure.py"
 
 
 rule figure_02:
     output:
-        png=report("results/figures/fig02.png", caption="../report/fig02.rst", category="Model"),
+        png=figure_report("fig02"),
         pdf="results/figures/fig02.pdf",
     params:
         figure="fig02",
@@ -139,7 +132,7 @@ rule figure_02:
     log:
         "logs/figures/fig02.log",
     message:
-        "Drawing Fig. 2 (the cohesive law)"
+        drawing("fig02")
     script:
         "../scripts/figure.py"
 
@@ -149,8 +142,7 @@ rule figure_04:
         traction=lambda wc: RUN_FILE.format(case=f"size_{fig04_label()}_traction"),
         braking=lambda wc: RUN_FILE.format(case=f"size_{fig04_label()}_braking"),
     output:
-        png=report("results/figures/fig04.png", caption="../report/fig04.rst",
-                   category="Fracture"),
+        png=figure_report("fig04"),
         pdf="results/figures/fig04.pdf",
     params:
         figure="fig04",
@@ -158,22 +150,21 @@ rule figure_04:
     log:
         "logs/figures/fig04.log",
     message:
-        "Drawing Fig. 4 (fracture snapshots, traction and braking)"
+        drawing("fig04")
     script:
         "../scripts/figure.py"
 
 
 rule figure_study:
     input:
-        dataset=lambda wc: f"results/datasets/{STUDY_FIGURES[wc.fig][0]}.nc",
+        dataset=lambda wc: f"results/datasets/{STUDY_FIGURES[wc.fig].study}.nc",
     output:
-        png=report("results/figures/{fig}.png", caption="../report/{fig}.rst",
-                   category="Adhesion enhancement"),
+        png=figure_report("{fig}"),
         pdf="results/figures/{fig}.pdf",
     params:
         figure=lambda wc: wc.fig,
     wildcard_constraints:
-        fig="fig05|fig06|fig07|fig08|fig11",
+        fig="|".join(STUDY_FIGURES),
     log:
         "logs/figures/{fig}.log",
     message:
@@ -186,8 +177,7 @@ rule figure_10:
     input:
         run=RUN_FILE.format(case="number_case2_braking"),
     output:
-        png=report("results/figures/fig10.png", caption="../report/fig10.rst",
-                   category="Fracture"),
+        png=figure_report("fig10"),
         pdf="results/figures/fig10.pdf",
     params:
         figure="fig10",
@@ -195,7 +185,7 @@ rule figure_10:
     log:
         "logs/figures/fig10.log",
     message:
-        "Drawing Fig. 10 (Case 2 under braking)"
+        drawing("fig10")
     script:
         "../scripts/figure.py"
 
@@ -204,68 +194,26 @@ rule figure_12:
     input:
         runs=runs_of(_CASES),
     output:
-        png=report("results/figures/fig12.png", caption="../report/fig12.rst",
-                   category="Fracture"),
+        png=figure_report("fig12"),
         pdf="results/figures/fig12.pdf",
     params:
         figure="fig12",
     log:
         "logs/figures/fig12.log",
     message:
-        "Drawing Fig. 12 (fragments left behind or pushed ahead)"
+        drawing("fig12")
     script:
         "../scripts/figure.py"
 
 
-# Named targets, one per figure (snakemake --cores 2 fig05), like fig03.
-rule fig01:
-    input:
-        rules.figure_01.output,
+# Named targets, one per figure (snakemake --cores 2 fig05).
+for _figure in FIGURES.values():
 
-
-rule fig02:
-    input:
-        rules.figure_02.output,
-
-
-rule fig04:
-    input:
-        rules.figure_04.output,
-
-
-rule fig05:
-    input:
-        expand("results/figures/fig05.{ext}", ext=("png", "pdf")),
-
-
-rule fig06:
-    input:
-        expand("results/figures/fig06.{ext}", ext=("png", "pdf")),
-
-
-rule fig07:
-    input:
-        expand("results/figures/fig07.{ext}", ext=("png", "pdf")),
-
-
-rule fig08:
-    input:
-        expand("results/figures/fig08.{ext}", ext=("png", "pdf")),
-
-
-rule fig10:
-    input:
-        rules.figure_10.output,
-
-
-rule fig11:
-    input:
-        expand("results/figures/fig11.{ext}", ext=("png", "pdf")),
-
-
-rule fig12:
-    input:
-        rules.figure_12.output,
+    rule:
+        name:
+            _figure.name
+        input:
+            figure_files(_figure.name),
 
 
 rule build_start:

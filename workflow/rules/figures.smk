@@ -5,19 +5,15 @@ rule figure_03:
     input:
         meshes=expand("results/meshes/particles/{particle}.vtu", particle=PARTICLES),
     output:
-        png=report("results/figures/fig03.png", caption="../report/fig03.rst", category="Meshes"),
+        png=figure_report("fig03"),
         pdf="results/figures/fig03.pdf",
     params:
+        figure="fig03",
         labels=PARTICLES,
         specs=lambda wc: {k: vars(v) for k, v in configured_particles(config).items()},
     log:
         "logs/figures/fig03.log",
     message:
-        "Drawing Fig. 3 (particle meshes)"
+        drawing("fig03")
     script:
-        "../scripts/fig03.py"
-
-
-rule fig03:
-    input:
-        rules.figure_03.output,
+        "../scripts/figure.py"

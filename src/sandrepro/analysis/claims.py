@@ -1,8 +1,8 @@
 """The paper's nine claims (MODEL.md, "What the paper concludes"), evaluated from our data.
 
-Each ``claim_N(datasets, ...)`` takes the study datasets (:func:`sandrepro.analysis.datasets.study_dataset`,
-``{"size": ds, "shape": ds, "number": ds}``; a missing study may be absent or ``None``) and
-returns::
+Each ``claim_N(datasets, ...)`` takes the study datasets
+(:func:`sandrepro.analysis.datasets.study_dataset`, ``{"size": ds, "shape": ds, "number": ds}``;
+a missing study may be absent or ``None``) and returns::
 
     {"id": N, "claim": text, "paper": what the paper reports, "ours": what our data give,
      "verdict": "reproduced" | "partly" | "not reproduced" | "not evaluated",

@@ -27,41 +27,21 @@ import xarray as xr
 from sandrepro import __version__
 from sandrepro.io.atomic import atomic_path
 from sandrepro.io.provenance import git_commit
-from sandrepro.io.run_files import HISTORY_UNITS
+from sandrepro.io.run_files import units_attrs
 
 #: Studies of the paper (section 3): particle size, particle shape, particle number.
 STUDIES = ("size", "shape", "number")
 
-#: Time histories stacked into the study dataset: name -> (units, long_name).
-HISTORY_VARIABLES: dict[str, tuple[str, str]] = {
-    name: HISTORY_UNITS[name] for name in (
-        "mu",
-        "mu_per_fragment",
-        "n_fragments",
-        "F_x",
-        "F_y",
-        "M_z",
-        "wheel_rotation",
-        "fraction_deleted",
-        "E_kinetic",
-        "E_strain",
-        "E_cohesive",
-        "E_fracture",
-        "E_viscous",
-        "E_contact",
-        "E_friction",
-        "W_external",
-        "energy_balance_error",
-        "kinetic_to_internal",
-        "max_penetration",
-        "max_penetration_wheel",
-        "max_penetration_rail",
-        "max_penetration_fragment",
-        "max_overlap_rail",
-        "max_overlap_fragment",
-        "E_kinetic_particle",
-    )
-}
+#: Time histories of the run files stacked into the study dataset; their units and long
+#: names are the run files' (:data:`sandrepro.io.run_files.HISTORY_UNITS`).
+STACKED_HISTORIES = (
+    "mu", "mu_per_fragment", "n_fragments", "F_x", "F_y", "M_z", "wheel_rotation",
+    "fraction_deleted", "E_kinetic", "E_strain", "E_cohesive", "E_fracture", "E_viscous",
+    "E_contact", "E_friction", "W_external", "energy_balance_error", "kinetic_to_internal",
+    "max_penetration", "max_penetration_wheel", "max_penetration_rail",
+    "max_penetration_fragment", "max_overlap_rail", "max_overlap_fragment",
+    "E_kinetic_particle",
+)
 
 #: Derived here, not in the run file: the paper's normalisation (section 3.2, "divided by the
 #: total number of fragments for each case"): mu over the case's final fragment count.
@@ -249,7 +229,7 @@ def _case_histories(case: xr.Dataset, grid: np.ndarray, name: str) -> dict[str, 
     keep = _monotone_indices(x)
     xk = x[keep]
     out = {}
-    for var in HISTORY_VARIABLES:
+    for var in STACKED_HISTORIES:
         if var in case:
             y = np.asarray(case[var].values, dtype=float)
         elif var == "mu_per_fragment" and "n_fragments" in case:
@@ -299,7 +279,7 @@ def study_dataset(
     xarray.Dataset
         Dimensions ``case`` and ``wheel_displacement`` (mm). Coordinates ``label``,
         ``operation`` (and the ``case_info`` entries); histories of
-        :data:`HISTORY_VARIABLES` (NaN beyond the end of an unfinished run) and
+        :data:`STACKED_HISTORIES` (NaN beyond the end of an unfinished run) and
         ``mu_normalised`` = mu / ``n_fragments_total`` (the paper's normalisation by the
         case's final fragment count; the run file's ``mu_per_fragment`` divides by the
         instantaneous count instead); per-case
@@ -313,7 +293,7 @@ def study_dataset(
         raise ValueError(f"study {study!r}: no run files given")
     grid = displacement_grid(grid_step_mm, travel_mm)
     names, labels, operations, sources = [], [], [], []
-    hist: dict[str, list[np.ndarray]] = {v: [] for v in HISTORY_VARIABLES}
+    hist: dict[str, list[np.ndarray]] = {v: [] for v in STACKED_HISTORIES}
     scalars: dict[str, list] = {k: [] for k in CASE_ATTRIBUTES}
     prov: dict[str, list[str]] = {k: [] for k in CASE_PROVENANCE}
     reached, ahead, ahead_area, ahead_at = [], [], [], []
@@ -326,7 +306,7 @@ def study_dataset(
         if name in names:
             raise ValueError(f"{path}: case {name!r} given twice")
         h = _case_histories(case, grid, name)
-        for v in HISTORY_VARIABLES:
+        for v in STACKED_HISTORIES:
             hist[v].append(h[v])
         reached.append(h["_reached"])
         names.append(name)
@@ -344,8 +324,7 @@ def study_dataset(
 
     dims = ("case", "wheel_displacement")
     data_vars = {
-        v: (dims, np.vstack(hist[v]), {"units": u, "long_name": ln})
-        for v, (u, ln) in HISTORY_VARIABLES.items()
+        v: (dims, np.vstack(hist[v]), units_attrs(v)) for v in STACKED_HISTORIES
     }
     n_total = np.nanmax(np.where(np.isfinite(data_vars["n_fragments"][1]),
                                  data_vars["n_fragments"][1], -np.inf), axis=1)
@@ -394,10 +373,7 @@ def study_dataset(
     )
     coords = {
         "case": ("case", np.asarray(names, dtype=object), {"long_name": "case name"}),
-        "wheel_displacement": (
-            "wheel_displacement", grid,
-            {"units": "mm", "long_name": "wheel-centre x travel since the start of rolling"},
-        ),
+        "wheel_displacement": ("wheel_displacement", grid, units_attrs("wheel_displacement")),
         "label": ("case", np.asarray(labels, dtype=object), {"long_name": "case label"}),
         "operation": (
             "case", np.asarray(operations, dtype=object), {"long_name": "traction or braking"}

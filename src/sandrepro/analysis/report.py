@@ -1,9 +1,10 @@
 """The reproduction report: ``report/reproduction.md`` and an HTML version.
 
 The text frame is ``report/template.md`` with ``{{placeholder}}`` fields; every field is filled
-from data: the claims (:mod:`sandrepro.analysis.claims`), the study datasets (run diagnostics), the run
-files (run times; the sensitivity runs), the mesh summaries (``results/meshes/**/*.json``) and
-the figure files (embedded by relative path). No number of ours is typed anywhere. The HTML
+from data: the claims (:mod:`sandrepro.analysis.claims`), the study datasets (run diagnostics),
+the run files (run times; the sensitivity runs), the mesh summaries
+(``results/meshes/**/*.json``) and the figure files (embedded by relative path, captioned from
+:mod:`sandrepro.figures.registry`). No number of ours is typed anywhere. The HTML
 uses the ``markdown`` package when it is installed, else a small converter here (headings,
 paragraphs, lists, pipe tables, images).
 """
@@ -20,28 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from sandrepro import __version__
+from sandrepro.figures.registry import FIGURES
 from sandrepro.io.atomic import write_text
 from sandrepro.io.provenance import git_commit
 
 DEFAULT_TEMPLATE = Path(__file__).resolve().parents[3] / "report" / "template.md"
-
-#: Figure titles and captions (text only; the numbers are in the figures).
-FIGURE_CAPTIONS = {
-    "fig01": "Fig. 1. The model drawn from the configured geometry and the particle mesh.",
-    "fig02": "Fig. 2. The cohesive law as our code computes it: traction-separation curves, "
-             "quadratic initiation envelope, Benzeggagh-Kenane mixed-mode energy.",
-    "fig03": "Fig. 3. Particle meshes with our CPE3 counts and the paper's Table 3 counts.",
-    "fig04": "Fig. 4. Fracture of a single particle: (a)-(c) traction, (d)-(f) braking.",
-    "fig05": "Fig. 5. Size effect under traction: (a) adhesion enhancement, (b) normalised by "
-             "the final fragment count.",
-    "fig06": "Fig. 6. Size effect under braking: (a) adhesion enhancement, (b) normalised.",
-    "fig07": "Fig. 7. Shape effect under traction: (a) adhesion enhancement, (b) normalised.",
-    "fig08": "Fig. 8. Shape effect under braking: (a) adhesion enhancement, (b) normalised.",
-    "fig10": "Fig. 10. Fracture of Case 2 under braking (Case 2-2).",
-    "fig11": "Fig. 11. Number effect: (a) traction, (b) braking; (c), (d) normalised.",
-    "fig12": "Fig. 12. Fragments at the end of travel relative to the wheel contact point: left "
-             "behind under traction, pushed ahead under braking.",
-}
 
 VERDICT_MARK = {"reproduced": "**reproduced**", "partly": "**partly**",
                 "not reproduced": "**not reproduced**", "not evaluated": "*not evaluated*"}
@@ -374,12 +358,13 @@ def sensitivity_section(sensitivity: Mapping | None) -> str:
 
 
 def figures_section(figures: Mapping[str, str | Path], report_dir: str | Path) -> str:
-    """Each figure as a markdown image (path relative to the report) with its caption."""
+    """Each figure as a markdown image (path relative to the report) with its caption
+    (:mod:`sandrepro.figures.registry`)."""
     parts = []
     for name in sorted(figures):
         path = Path(figures[name])
         rel = os.path.relpath(path, Path(report_dir)).replace(os.sep, "/")
-        caption = FIGURE_CAPTIONS.get(name, name)
+        caption = FIGURES[name].caption if name in FIGURES else name
         parts.append(f"![{name}]({rel})\n\n{caption}")
     return "\n\n".join(parts) if parts else "No figures given."
 

@@ -1,4 +1,6 @@
-"""Fig. 2: the cohesive law as our code computes it (:mod:`sandrepro.materials.traction_separation`).
+"""Fig. 2: the cohesive law as our code computes it.
+
+The law is :mod:`sandrepro.materials.traction_separation`.
 
 (a) bilinear traction-separation curves along radial opening paths: pure mode I, pure
 mode II and a mixed mode, each labelled with the area under it (the fracture energy the

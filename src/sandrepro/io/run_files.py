@@ -11,8 +11,9 @@ import xarray as xr
 from sandrepro import __version__
 from sandrepro.io.provenance import git_commit
 
-#: Every time history of a run file: name -> (units, long_name). The one registry: the study
-#: datasets (:data:`sandrepro.analysis.datasets.HISTORY_VARIABLES`) take theirs from it.
+#: Every time history of a run file: name -> (units, long_name). The one registry of history
+#: variables: the run files, the study datasets (:data:`sandrepro.analysis.datasets.
+#: STACKED_HISTORIES`) and the test suite's synthetic runs take their units from it.
 HISTORY_UNITS = {
     "time": ("s", "simulated time"),
     "wheel_displacement": ("mm", "wheel-centre travel since the start of rolling"),
@@ -42,10 +43,18 @@ HISTORY_UNITS = {
     "max_penetration_wheel": ("mm", "largest penetration of a node into the wheel so far"),
     "max_penetration_rail": ("mm", "largest particle-rail penetration so far"),
     "max_penetration_fragment": ("mm", "largest fragment-fragment penetration so far"),
-    "max_overlap_rail": ("mm", "largest particle-rail overlap (a node inside the other body) so far"),
-    "max_overlap_fragment": ("mm", "largest fragment-fragment overlap (a node inside the other body) so far"),
+    "max_overlap_rail": (
+        "mm", "largest particle-rail overlap (a node inside the other body) so far"),
+    "max_overlap_fragment": (
+        "mm", "largest fragment-fragment overlap (a node inside the other body) so far"),
     "n_contacts": ("1", "active contacts"),
 }
+
+
+def units_attrs(name: str) -> dict[str, str]:
+    """netCDF attributes ``units`` and ``long_name`` of the history ``name``."""
+    units, long_name = HISTORY_UNITS[name]
+    return {"units": units, "long_name": long_name}
 
 
 def run_dataset(rows: list[dict], snaps: list[dict], units: dict, attrs: dict,
@@ -69,8 +78,7 @@ def run_dataset(rows: list[dict], snaps: list[dict], units: dict, attrs: dict,
         u, long = units.get(name, ("1", name))
         data[name] = ("time", np.array([r[name] for r in rows], dtype=np.float64),
                       {"units": u, "long_name": long})
-    ds = xr.Dataset(data, coords={"time": ("time", time, {"units": "s",
-                                                          "long_name": "simulated time"})})
+    ds = xr.Dataset(data, coords={"time": ("time", time, units_attrs("time"))})
     ds = ds.set_coords("wheel_displacement")
     if snaps:
         ds["snapshot_time"] = ("snapshot", np.array([s["time"] for s in snaps]),
