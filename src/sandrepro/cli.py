@@ -6,17 +6,33 @@ a run stopped by a failure check (NaN, energy balance, inverted triangle,
 penetration: docs/robustness.md) prints one line and exits with status 3; a run
 stopped by SIGTERM or Ctrl-C writes a checkpoint and exits with 128 + the signal.
 ``--debug`` shows the traceback instead.
+
+The modules a subcommand needs (the mesher, the solver, numba kernels) are imported when it
+runs, so that ``sandrepro --help`` and ``sandrepro cases`` start at once.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
+import os
 import signal
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from sandrepro import __version__
+from sandrepro.config import (
+    ConfigError,
+    apply_overrides,
+    cases,
+    default_config_path,
+    get_case,
+    load,
+)
 
 
 class UserError(Exception):
@@ -24,17 +40,13 @@ class UserError(Exception):
 
 
 def _load_config(path: str | None) -> dict:
-    from sandrepro import config as cfg
-
-    return cfg.load(Path(path) if path else _default_config())
+    return load(Path(path) if path else _default_config())
 
 
 def _default_config() -> Path:
     here = Path("config/config.yaml")
     if here.is_file():
         return here
-    from sandrepro.config import default_config_path
-
     return default_config_path()
 
 
@@ -58,8 +70,6 @@ def _check_writable(path: Path) -> None:
     parent = path.resolve().parent
     if not parent.is_dir():
         raise UserError(f"cannot write {path}: directory {parent} does not exist")
-    import os
-
     if not os.access(parent, os.W_OK):
         raise UserError(f"cannot write {path}: directory {parent} is not writable")
 
@@ -86,8 +96,6 @@ def _emit_mesh(mesh, args, config: dict | None) -> int:
 
 
 def cmd_cases(args) -> int:
-    from sandrepro.config import cases
-
     config = _load_config(args.config)
     for name, case in cases(config).items():
         dims = ", ".join(
@@ -124,58 +132,10 @@ def cmd_mesh(args) -> int:
             config = dict(config, mesh=dict(config["mesh"], element_size=args.size))
         mesh = single_particle_mesh(config, spec)
     elif args.what == "case":
-        from sandrepro.config import get_case
-
         mesh = case_particle_mesh(config, get_case(config, args.name))
     else:
         mesh = rail_mesh(config)
     return _emit_mesh(mesh, args, config)
-
-
-def _parse_value(text: str, key: str):
-    """A number if ``text`` reads as one (``1e-5`` included), else YAML."""
-    import yaml
-
-    for conv in (int, float):
-        try:
-            return conv(text)
-        except ValueError:
-            pass
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError:
-        raise UserError(f"--set {key}: cannot parse value {text!r}") from None
-
-
-def apply_overrides(config: dict, items: list[str]) -> dict:
-    """Apply ``--set key=value`` items to a config and validate the result.
-
-    ``key`` is a dotted path (``wheel.travel``) or a bare name found in exactly one
-    block (``travel`` -> ``wheel.travel``); values are parsed as YAML.
-    """
-    import copy
-
-    from sandrepro import config as cfg
-
-    out = copy.deepcopy(config)
-    for item in items:
-        key, sep, text = item.partition("=")
-        if not sep or not key:
-            raise UserError(f"--set expects key=value, got {item!r}")
-        path = key.split(".")
-        if len(path) == 1:
-            owners = [b for b, v in out.items() if isinstance(v, dict) and key in v]
-            if len(owners) != 1:
-                where = f"found in {', '.join(owners)}" if owners else "not found in any block"
-                raise UserError(f"--set {key}: ambiguous or unknown key ({where}); use block.key")
-            path = [owners[0], key]
-        node = out
-        for p in path[:-1]:
-            if not isinstance(node.get(p), dict):
-                raise UserError(f"--set {key}: no config block {p!r}")
-            node = node[p]
-        node[path[-1]] = _parse_value(text, key)
-    return cfg.validate(out)
 
 
 def _make_parent(path: Path) -> None:
@@ -188,9 +148,6 @@ def _make_parent(path: Path) -> None:
 
 
 def _read_case_mesh(path: str):
-    import contextlib
-    import io
-
     from sandrepro.io.mesh_files import read_particle_mesh
 
     if not Path(path).is_file():
@@ -209,8 +166,6 @@ def _read_case_mesh(path: str):
 
 def _check_case_mesh(setup, mesh, path: str) -> None:
     """The run's particle mesh must be the one in ``path`` (same triangles, same nodes)."""
-    import numpy as np
-
     nr = setup.n_rail_nodes
     tri = setup.particle_triangles - nr
     nodes = setup.solver.model.nodes[nr:]
@@ -243,7 +198,6 @@ class _StopFlag:
 
 def cmd_run(args) -> int:
     from sandrepro import wheel_rail
-    from sandrepro.config import get_case
     from sandrepro.io import checkpoint as ckpt
     from sandrepro.solver.history import write_netcdf
 
@@ -403,8 +357,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from sandrepro.config import ConfigError
-
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

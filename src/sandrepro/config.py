@@ -1,8 +1,13 @@
-"""Configuration: load, validate against the JSON schema, fill defaults, list cases.
+"""Configuration: load, validate against the JSON schema, fill defaults, apply ``--set``
+overrides, list cases.
 
 The schema is ``workflow/schemas/config.schema.yaml``, the same file the
 Snakefile validates with ``snakemake.utils.validate``; the wheel carries a copy
-as ``sandrepro/config.schema.yaml``.
+as ``sandrepro/config.schema.yaml``. Every default lives in the schema: :func:`validate`
+fills them in, so code reads a validated config without fallbacks.
+
+This module returns plain data (dicts, :class:`Case`, :class:`ParticleAxes`) and imports
+no other part of sandrepro: the mesher, the solver and the workflow build on it.
 """
 
 from __future__ import annotations
@@ -13,8 +18,6 @@ from importlib import resources
 from pathlib import Path
 
 import yaml
-
-from sandrepro.geometry.meshing import ParticleSpec
 
 
 class ConfigError(ValueError):
@@ -32,6 +35,14 @@ def schema_path() -> Path:
 def load_schema() -> dict:
     with open(schema_path()) as f:
         return yaml.safe_load(f)
+
+
+def schema_default(*keys: str):
+    """The schema's default of the config value at ``keys`` (``"analysis", "grid_step_mm"``)."""
+    node = load_schema()
+    for key in keys:
+        node = node["properties"][key]
+    return node["default"]
 
 
 def _key_path(path) -> str:
@@ -121,6 +132,47 @@ def validate(config: dict) -> dict:
     return filled
 
 
+def _parse_value(text: str, key: str):
+    """A number if ``text`` reads as one (``1e-5`` included), else YAML."""
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        raise ConfigError(f"--set {key}: cannot parse value {text!r}") from None
+
+
+def apply_overrides(config: dict, items: list[str]) -> dict:
+    """Apply ``--set key=value`` items to a config and validate the result.
+
+    ``key`` is a dotted path (``wheel.travel``) or a bare name found in exactly one
+    block (``travel`` -> ``wheel.travel``); values are parsed as YAML. A bad item raises
+    :class:`ConfigError` with a one-line message.
+    """
+    out = copy.deepcopy(config)
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--set expects key=value, got {item!r}")
+        path = key.split(".")
+        if len(path) == 1:
+            owners = [b for b, v in out.items() if isinstance(v, dict) and key in v]
+            if len(owners) != 1:
+                where = f"found in {', '.join(owners)}" if owners else "not found in any block"
+                raise ConfigError(f"--set {key}: ambiguous or unknown key ({where}); use block.key")
+            path = [owners[0], key]
+        node = out
+        for p in path[:-1]:
+            if not isinstance(node.get(p), dict):
+                raise ConfigError(f"--set {key}: no config block {p!r}")
+            node = node[p]
+        node[path[-1]] = _parse_value(text, key)
+    return validate(out)
+
+
 def load(path: str | Path) -> dict:
     """Read a YAML config file, validate it and fill defaults."""
     path = Path(path)
@@ -146,23 +198,43 @@ def case_name(case: dict) -> str:
 
 
 @dataclass(frozen=True)
+class ParticleAxes:
+    """Full axes (mm) of one configured particle, major along the rail; a circle has equal axes.
+
+    Plain data: the mesher (:mod:`sandrepro.geometry.meshing`) builds its particle from it.
+    """
+
+    major: float
+    minor: float
+
+    @classmethod
+    def from_config(cls, entry: dict) -> ParticleAxes:
+        """From a case's ``particle`` entry: ``{"diameter": d}`` or ``{"axes": [a, b]}``."""
+        if "diameter" in entry:
+            d = float(entry["diameter"])
+            return cls(d, d)
+        major, minor = (float(v) for v in entry["axes"])
+        return cls(major, minor)
+
+
+@dataclass(frozen=True)
 class Case:
-    """One paper case: its particles (specs), operation and study."""
+    """One paper case: its particles (axes, one per particle), operation and study."""
 
     name: str
     study: str
     label: str
     operation: str
-    particles: tuple[ParticleSpec, ...]
+    particles: tuple[ParticleAxes, ...]
 
 
 def cases(config: dict) -> dict[str, Case]:
-    """The configured cases by name, in config order."""
+    """The configured cases of a validated config by name, in config order."""
     out = {}
     for c in config["cases"]:
-        spec = ParticleSpec.from_config(c["particle"])
+        axes = ParticleAxes.from_config(c["particle"])
         out[case_name(c)] = Case(
-            case_name(c), c["study"], c["label"], c["operation"], (spec,) * int(c.get("count", 1))
+            case_name(c), c["study"], c["label"], c["operation"], (axes,) * int(c["count"])
         )
     return out
 

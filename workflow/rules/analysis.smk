@@ -6,9 +6,6 @@ from sandrepro.io.provenance import config_hash as _config_hash
 
 #: Where the simulation stage writes one run file per case (docs/run_output.md).
 RUN_FILE = "results/runs/{case}.nc"
-#: Common wheel-displacement grid of the study datasets (mm). A candidate for the config
-#: schema (e.g. analysis.grid_step_mm); kept here until the lead adds it.
-GRID_STEP_MM = 0.5
 
 _CASES = sandrepro_config.cases(config)
 STUDIES = [s for s in ("size", "shape", "number") if any(c.study == s for c in _CASES.values())]
@@ -77,7 +74,7 @@ rule aggregate:
         dataset="results/datasets/{study}.nc",
     params:
         study=lambda wc: wc.study,
-        grid_step_mm=GRID_STEP_MM,
+        grid_step_mm=config["analysis"]["grid_step_mm"],
         travel_mm=config["wheel"]["travel"],
         config_hash=CONFIG_HASH,
         case_info=lambda wc: {n: _case_info(config)[n] for n in study_cases(wc.study)},

@@ -6,17 +6,16 @@ import copy as _copy
 import json as _json
 import shlex as _shlex
 
-from sandrepro.cli import UserError as _UserError
-from sandrepro.cli import apply_overrides as _apply_overrides
+from sandrepro.config import apply_overrides as _apply_overrides
 
-_SENSITIVITY = config.get("sensitivity") or {}
+_SENSITIVITY = config["sensitivity"]
 #: The case rerun (a configured case name), or None: no sensitivity runs.
-SENSITIVITY_CASE = _SENSITIVITY.get("case")
+SENSITIVITY_CASE = _SENSITIVITY["case"]
 #: Variant name -> {dotted config key: value}; a variant set to null is off (so that a profile
 #: merged over config.yaml, such as config/quick.yaml, can drop one).
 SENSITIVITY_VARIANTS = {
     name: dict(overrides)
-    for name, overrides in (_SENSITIVITY.get("variants") or {}).items()
+    for name, overrides in _SENSITIVITY["variants"].items()
     if overrides
 } if SENSITIVITY_CASE else {}
 
@@ -33,7 +32,7 @@ if SENSITIVITY_VARIANTS:
     for _name, _overrides in SENSITIVITY_VARIANTS.items():
         try:
             _apply_overrides(_copy.deepcopy(dict(config)), _set_items(_overrides))
-        except (_UserError, sandrepro_config.ConfigError) as _exc:
+        except sandrepro_config.ConfigError as _exc:
             sys.exit(f"config error: sensitivity.variants.{_name}: {_exc}")
 
 

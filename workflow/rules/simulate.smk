@@ -1,9 +1,12 @@
 # Simulation: one explicit wheel-rail run per case (sandrepro run), netCDF per docs/run_output.md.
 
+from sandrepro.io.provenance import ANALYSIS_ONLY_BLOCKS
+
 
 # Analysis-only blocks stay out of the runs' config, so editing them reruns no simulation
-# (the checkpoints ignore the same blocks: sandrepro.io.checkpoint.NEUTRAL_BLOCKS).
-RUN_CONFIG_EXCLUDES = ("sensitivity",)
+# (the checkpoints ignore the same blocks: sandrepro.io.checkpoint.NEUTRAL_BLOCKS; a run's
+# config hash leaves out sandrepro.io.provenance.ANALYSIS_ONLY_BLOCKS).
+RUN_CONFIG_EXCLUDES = ("sensitivity", *ANALYSIS_ONLY_BLOCKS)
 
 
 rule effective_config:

@@ -162,6 +162,16 @@ properties:
           type: [object, "null"]
           propertyNames: {pattern: "^[A-Za-z_][A-Za-z0-9_]*(\\.[A-Za-z_][A-Za-z0-9_]*)*$"}
 
+  analysis:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >
+      the analysis stage (study datasets, figures, report); no run reads this block, so it is
+      left out of a run's config hash (sandrepro.io.provenance.ANALYSIS_ONLY_BLOCKS)
+    properties:
+      grid_step_mm: {type: number, exclusiveMinimum: 0, default: 0.5, description: "mm, spacing of the common wheel-displacement grid of the study datasets"}
+
   cases:
     type: array
     minItems: 1

@@ -25,6 +25,7 @@ import numpy as np
 import xarray as xr
 
 from sandrepro import __version__
+from sandrepro.config import cases, schema_default
 from sandrepro.io.atomic import atomic_path
 from sandrepro.io.provenance import git_commit
 from sandrepro.io.run_files import units_attrs
@@ -50,6 +51,15 @@ NORMALISED_VARIABLE = "mu_normalised"
 #: Histories that are step functions of time (counts): interpolated as the last value reached.
 STEP_VARIABLES = ("n_fragments",)
 
+#: Spacing (mm) of the common wheel-displacement grid: the schema's ``analysis.grid_step_mm``.
+GRID_STEP_MM: float = schema_default("analysis", "grid_step_mm")
+
+#: Attributes of the common grid (the coordinate ``wheel_displacement`` of a study dataset).
+GRID_ATTRS = {"units": "mm", "long_name": "wheel-centre x travel since the start of rolling"}
+
+#: The paper's wheel travel (mm), the end of the grid when no travel is given.
+PAPER_TRAVEL_MM = 110.0
+
 #: A run counts as complete when its history reaches ``travel_mm - COMPLETE_TOLERANCE_MM``.
 COMPLETE_TOLERANCE_MM = 1.0
 
@@ -72,8 +82,6 @@ def case_info(config: Mapping) -> dict[str, dict]:
     Returns ``{name: {"major_mm", "minor_mm", "particle_count"}}``, the optional
     ``case_info`` argument of :func:`study_dataset`.
     """
-    from sandrepro.config import cases
-
     out = {}
     for name, case in cases(dict(config)).items():
         spec = case.particles[0]
@@ -211,7 +219,8 @@ def fraction_ahead(case: xr.Dataset, index: int = -1) -> dict[str, float]:
 # --- the study dataset ---------------------------------------------------------------------------
 
 
-def displacement_grid(grid_step_mm: float = 0.5, travel_mm: float = 110.0) -> np.ndarray:
+def displacement_grid(grid_step_mm: float = GRID_STEP_MM,
+                      travel_mm: float = PAPER_TRAVEL_MM) -> np.ndarray:
     """Common wheel-displacement grid 0, step, ..., travel (mm)."""
     if grid_step_mm <= 0 or travel_mm <= 0:
         raise ValueError("grid_step_mm and travel_mm must be > 0")
@@ -246,11 +255,137 @@ def _case_histories(case: xr.Dataset, grid: np.ndarray, name: str) -> dict[str, 
     return out
 
 
+def case_row(path: Path, study: str, grid: np.ndarray) -> dict:
+    """What the study dataset takes from one run file: histories on ``grid`` and per-case values.
+
+    Raises ValueError when the file's ``study`` attribute is not ``study``.
+    """
+    case = read_case(path)
+    a = case.attrs
+    name = str(a.get("case", path.stem))
+    if str(a.get("study")) != study:
+        raise ValueError(f"{path}: study {a.get('study')!r} is not {study!r}")
+    h = _case_histories(case, grid, name)
+    return {
+        "name": name,
+        "label": str(a.get("label", "")),
+        "operation": str(a.get("operation", "")),
+        "source": path.name,
+        "histories": {v: h[v] for v in STACKED_HISTORIES},
+        "reached": h["_reached"],
+        "attributes": {k: float(a[k]) if k in a else np.nan for k in CASE_ATTRIBUTES},
+        "provenance": {k: str(a.get(k, "unknown")) for k in CASE_PROVENANCE},
+        "ahead": fraction_ahead(case),
+    }
+
+
+def history_variables(rows: list[dict]) -> dict:
+    """The stacked histories, ``n_fragments_total`` and ``mu_normalised`` of the study."""
+    dims = ("case", "wheel_displacement")
+    data_vars = {
+        v: (dims, np.vstack([r["histories"][v] for r in rows]), units_attrs(v))
+        for v in STACKED_HISTORIES
+    }
+    n_total = np.nanmax(np.where(np.isfinite(data_vars["n_fragments"][1]),
+                                 data_vars["n_fragments"][1], -np.inf), axis=1)
+    n_total = np.where(np.isfinite(n_total) & (n_total > 0), n_total, np.nan)
+    data_vars["n_fragments_total"] = (
+        "case", n_total, {"units": "1", "long_name": "number of fragments at the end of the run "
+                                                     "(largest count reached)"},
+    )
+    data_vars[NORMALISED_VARIABLE] = (
+        dims, data_vars["mu"][1] / n_total[:, None],
+        {"units": "1", "long_name": "normalised adhesion enhancement, mu / n_fragments_total "
+                                    "(the paper's normalisation)"},
+    )
+    return data_vars
+
+
+def case_variables(rows: list[dict], travel_mm: float) -> dict:
+    """Per-case variables: run attributes, provenance, source file, reach and fragments ahead."""
+    data_vars = {}
+    for k, (u, ln) in CASE_ATTRIBUTES.items():
+        data_vars[k] = ("case", np.asarray([r["attributes"][k] for r in rows], dtype=float),
+                        {"units": u, "long_name": ln})
+    for k in CASE_PROVENANCE:
+        data_vars[f"run_{k}"] = (
+            "case", np.asarray([r["provenance"][k] for r in rows], dtype=object),
+            {"long_name": f"{k} of the run"},
+        )
+    data_vars["source_file"] = (
+        "case", np.asarray([r["source"] for r in rows], dtype=object),
+        {"long_name": "run file the case was read from"},
+    )
+    reached_arr = np.asarray([r["reached"] for r in rows], dtype=float)
+    data_vars["reached_mm"] = (
+        "case", reached_arr, {"units": "mm", "long_name": "largest wheel displacement in the run"}
+    )
+    data_vars["complete"] = (
+        "case",
+        (reached_arr >= travel_mm - COMPLETE_TOLERANCE_MM).astype(np.int8),
+        {"units": "1", "long_name": f"1 if the run reached {travel_mm:g} mm of travel "
+                                    f"(within {COMPLETE_TOLERANCE_MM:g} mm)"},
+    )
+    return data_vars | fragments_ahead_variables(rows)
+
+
+def fragments_ahead_variables(rows: list[dict]) -> dict:
+    """Per-case shares of the fragments ahead of the wheel at the last snapshot."""
+    def column(key):
+        return np.asarray([r["ahead"][key] for r in rows], dtype=float)
+
+    return {
+        "final_fraction_ahead": (
+            "case", column("count"),
+            {"units": "1", "long_name": "share of fragments ahead of the wheel contact point "
+                                        "(centroid x > wheel-centre x) at the last snapshot"},
+        ),
+        "final_area_fraction_ahead": (
+            "case", column("area"),
+            {"units": "1", "long_name": "share of fragment area ahead of the wheel contact point "
+                                        "at the last snapshot"},
+        ),
+        "final_snapshot_displacement": (
+            "case", column("wheel_displacement"),
+            {"units": "mm", "long_name": "wheel displacement at the last snapshot"},
+        ),
+    }
+
+
+#: Per-case coordinates from :func:`case_info`: name -> (units, long_name).
+CASE_INFO_COORDINATES = {
+    "major_mm": ("mm", "full major axis of the particle(s)"),
+    "minor_mm": ("mm", "full minor axis of the particle(s)"),
+    "particle_count": ("1", "number of particles"),
+}
+
+
+def study_coordinates(rows: list[dict], grid: np.ndarray,
+                      case_info: Mapping[str, Mapping] | None) -> dict:
+    """Coordinates ``case``, ``wheel_displacement``, ``label``, ``operation`` (and case info)."""
+    names = [r["name"] for r in rows]
+    coords = {
+        "case": ("case", np.asarray(names, dtype=object), {"long_name": "case name"}),
+        "wheel_displacement": ("wheel_displacement", grid, GRID_ATTRS),
+        "label": ("case", np.asarray([r["label"] for r in rows], dtype=object),
+                  {"long_name": "case label"}),
+        "operation": (
+            "case", np.asarray([r["operation"] for r in rows], dtype=object),
+            {"long_name": "traction or braking"}
+        ),
+    }
+    if case_info is not None:
+        for k, (u, ln) in CASE_INFO_COORDINATES.items():
+            vals = [float(case_info.get(n, {}).get(k, np.nan)) for n in names]
+            coords[k] = ("case", np.asarray(vals), {"units": u, "long_name": ln})
+    return coords
+
+
 def study_dataset(
     paths: Iterable[str | Path],
     study: str,
-    grid_step_mm: float = 0.5,
-    travel_mm: float = 110.0,
+    grid_step_mm: float = GRID_STEP_MM,
+    travel_mm: float = PAPER_TRAVEL_MM,
     config_hash: str = "unknown",
     case_info: Mapping[str, Mapping] | None = None,
 ) -> xr.Dataset:
@@ -292,101 +427,14 @@ def study_dataset(
     if not paths:
         raise ValueError(f"study {study!r}: no run files given")
     grid = displacement_grid(grid_step_mm, travel_mm)
-    names, labels, operations, sources = [], [], [], []
-    hist: dict[str, list[np.ndarray]] = {v: [] for v in STACKED_HISTORIES}
-    scalars: dict[str, list] = {k: [] for k in CASE_ATTRIBUTES}
-    prov: dict[str, list[str]] = {k: [] for k in CASE_PROVENANCE}
-    reached, ahead, ahead_area, ahead_at = [], [], [], []
+    rows: list[dict] = []
     for path in paths:
-        case = read_case(path)
-        a = case.attrs
-        name = str(a.get("case", path.stem))
-        if str(a.get("study")) != study:
-            raise ValueError(f"{path}: study {a.get('study')!r} is not {study!r}")
-        if name in names:
-            raise ValueError(f"{path}: case {name!r} given twice")
-        h = _case_histories(case, grid, name)
-        for v in STACKED_HISTORIES:
-            hist[v].append(h[v])
-        reached.append(h["_reached"])
-        names.append(name)
-        labels.append(str(a.get("label", "")))
-        operations.append(str(a.get("operation", "")))
-        sources.append(path.name)
-        for k in CASE_ATTRIBUTES:
-            scalars[k].append(float(a[k]) if k in a else np.nan)
-        for k in CASE_PROVENANCE:
-            prov[k].append(str(a.get(k, "unknown")))
-        fa = fraction_ahead(case)
-        ahead.append(fa["count"])
-        ahead_area.append(fa["area"])
-        ahead_at.append(fa["wheel_displacement"])
-
-    dims = ("case", "wheel_displacement")
-    data_vars = {
-        v: (dims, np.vstack(hist[v]), units_attrs(v)) for v in STACKED_HISTORIES
-    }
-    n_total = np.nanmax(np.where(np.isfinite(data_vars["n_fragments"][1]),
-                                 data_vars["n_fragments"][1], -np.inf), axis=1)
-    n_total = np.where(np.isfinite(n_total) & (n_total > 0), n_total, np.nan)
-    data_vars["n_fragments_total"] = (
-        "case", n_total, {"units": "1", "long_name": "number of fragments at the end of the run "
-                                                     "(largest count reached)"},
-    )
-    data_vars[NORMALISED_VARIABLE] = (
-        dims, data_vars["mu"][1] / n_total[:, None],
-        {"units": "1", "long_name": "normalised adhesion enhancement, mu / n_fragments_total "
-                                    "(the paper's normalisation)"},
-    )
-    for k, (u, ln) in CASE_ATTRIBUTES.items():
-        data_vars[k] = ("case", np.asarray(scalars[k], dtype=float), {"units": u, "long_name": ln})
-    for k in CASE_PROVENANCE:
-        data_vars[f"run_{k}"] = (
-            "case", np.asarray(prov[k], dtype=object), {"long_name": f"{k} of the run"}
-        )
-    data_vars["source_file"] = (
-        "case", np.asarray(sources, dtype=object), {"long_name": "run file the case was read from"}
-    )
-    reached_arr = np.asarray(reached, dtype=float)
-    data_vars["reached_mm"] = (
-        "case", reached_arr, {"units": "mm", "long_name": "largest wheel displacement in the run"}
-    )
-    data_vars["complete"] = (
-        "case",
-        (reached_arr >= travel_mm - COMPLETE_TOLERANCE_MM).astype(np.int8),
-        {"units": "1", "long_name": f"1 if the run reached {travel_mm:g} mm of travel "
-                                    f"(within {COMPLETE_TOLERANCE_MM:g} mm)"},
-    )
-    data_vars["final_fraction_ahead"] = (
-        "case", np.asarray(ahead, dtype=float),
-        {"units": "1", "long_name": "share of fragments ahead of the wheel contact point "
-                                    "(centroid x > wheel-centre x) at the last snapshot"},
-    )
-    data_vars["final_area_fraction_ahead"] = (
-        "case", np.asarray(ahead_area, dtype=float),
-        {"units": "1", "long_name": "share of fragment area ahead of the wheel contact point "
-                                    "at the last snapshot"},
-    )
-    data_vars["final_snapshot_displacement"] = (
-        "case", np.asarray(ahead_at, dtype=float),
-        {"units": "mm", "long_name": "wheel displacement at the last snapshot"},
-    )
-    coords = {
-        "case": ("case", np.asarray(names, dtype=object), {"long_name": "case name"}),
-        "wheel_displacement": ("wheel_displacement", grid, units_attrs("wheel_displacement")),
-        "label": ("case", np.asarray(labels, dtype=object), {"long_name": "case label"}),
-        "operation": (
-            "case", np.asarray(operations, dtype=object), {"long_name": "traction or braking"}
-        ),
-    }
-    if case_info is not None:
-        info_units = {"major_mm": ("mm", "full major axis of the particle(s)"),
-                      "minor_mm": ("mm", "full minor axis of the particle(s)"),
-                      "particle_count": ("1", "number of particles")}
-        for k, (u, ln) in info_units.items():
-            vals = [float(case_info.get(n, {}).get(k, np.nan)) for n in names]
-            coords[k] = ("case", np.asarray(vals), {"units": u, "long_name": ln})
-    ds = xr.Dataset(data_vars, coords=coords)
+        row = case_row(path, study, grid)
+        if any(r["name"] == row["name"] for r in rows):
+            raise ValueError(f"{path}: case {row['name']!r} given twice")
+        rows.append(row)
+    data_vars = history_variables(rows) | case_variables(rows, travel_mm)
+    ds = xr.Dataset(data_vars, coords=study_coordinates(rows, grid, case_info))
     ds.attrs.update({
         "title": f"sandrepro study dataset: {study}",
         "study": study,
@@ -395,11 +443,9 @@ def study_dataset(
         "config_hash": str(config_hash),
         "grid_step_mm": float(grid_step_mm),
         "travel_mm": float(travel_mm),
-        "source_files": json.dumps(sources),
-        "case_provenance": json.dumps(
-            {n: {k: prov[k][i] for k in CASE_PROVENANCE} for i, n in enumerate(names)},
-            sort_keys=True,
-        ),
+        "source_files": json.dumps([r["source"] for r in rows]),
+        "case_provenance": json.dumps({r["name"]: r["provenance"] for r in rows},
+                                      sort_keys=True),
         "history_interpolation": "linear in wheel displacement (n_fragments: last value reached);"
                                  " NaN beyond the end of a run",
     })

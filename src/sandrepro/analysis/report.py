@@ -15,12 +15,16 @@ import html
 import json
 import os
 import re
+import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from sandrepro import __version__
+from sandrepro.analysis.claims import thresholds as default_thresholds
+from sandrepro.analysis.claims import verdict_counts
 from sandrepro.figures.registry import FIGURES
 from sandrepro.io.atomic import write_text
 from sandrepro.io.provenance import git_commit
@@ -60,8 +64,6 @@ def md_table(header: list[str], rows: Iterable[Iterable]) -> str:
 def verdict_summary(claims: list[dict]) -> str:
     """One line counting the claims per verdict (reproduced, partly, not reproduced, not
     evaluated); an unknown verdict is counted under its own name."""
-    from sandrepro.analysis.claims import verdict_counts
-
     counts = verdict_counts(claims)
     for c in claims:
         if c["verdict"] not in counts:
@@ -218,8 +220,6 @@ def _attr(attrs: Mapping, name: str) -> float:
 
 def run_attributes(path: str | Path) -> dict:
     """Case name and the :data:`RUN_TIME_ATTRIBUTES` of one run file (NaN where absent)."""
-    import xarray as xr
-
     with xr.open_dataset(path) as ds:
         a = dict(ds.attrs)
     return {"case": str(a.get("case", Path(path).stem)),
@@ -238,8 +238,6 @@ def _duration(seconds: float) -> str:
 
 def build_elapsed_s(stamp: str | Path | None, now: float | None = None) -> float:
     """Seconds from the build stamp (JSON ``{"started": epoch s}``) to ``now``; NaN without."""
-    import time
-
     if stamp is None or not Path(stamp).is_file():
         return float("nan")
     try:
@@ -291,8 +289,6 @@ def run_summary(path: str | Path) -> dict:
     """Peak mu, the wheel displacement of the peak, final fragment count, travel reached,
     largest |energy balance error| and wall time of one run file (the raw history, not the
     study grid)."""
-    import xarray as xr
-
     with xr.open_dataset(path) as ds:
         x = np.asarray(ds["wheel_displacement"].values, dtype=float)
         mu = np.asarray(ds["mu"].values, dtype=float)
@@ -523,8 +519,6 @@ def build_report(
     build_stamp : path, optional
         JSON ``{"started": epoch s}`` written when the build began (elapsed build time).
     """
-    from sandrepro.analysis.claims import thresholds as default_thresholds
-
     out_md = Path(out_md)
     text = Path(template or DEFAULT_TEMPLATE).read_text(encoding="utf-8")
     values = {
