@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from sandrepro.figures import paper_style, save
+from sandrepro.materials.traction_separation import mixed_mode_openings, traction
 
 #: Mode mix beta = |d_s| / d_n of the mixed-mode path drawn in panel (a).
 MIXED_BETA = 1.0
@@ -38,8 +39,6 @@ def radial_path(cohesive: dict, cos_: float, sin_: float, n: int = 600,
     trapezoidal area under ``t_m(d_m)``) and the law's ``d_m0``, ``d_mf`` (mm), ``g_c``
     (N/mm).
     """
-    from sandrepro.materials.traction_separation import mixed_mode_openings, traction
-
     args = _law_args(cohesive)
     _, d_m0, d_mf, g_c, _ = mixed_mode_openings(cos_, sin_, *args)
     d_m = np.linspace(0.0, overshoot * d_mf, n)
@@ -67,8 +66,6 @@ def envelope(cohesive: dict, n: int = 181) -> dict[str, np.ndarray]:
     Returns ``t_n``, ``t_s`` (onset tractions, MPa), ``b`` (energy mode ratio, -),
     ``g_c`` (N/mm), ``theta`` (opening-path angle, rad).
     """
-    from sandrepro.materials.traction_separation import mixed_mode_openings
-
     args = _law_args(cohesive)
     k_n, k_s = args[0], args[1]
     theta = np.linspace(0.0, np.pi / 2, n)

@@ -8,9 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sandrepro.figures import paper_style, save
 from sandrepro.figures.histories import display_label
-from sandrepro.figures.snapshots import snapshot_panels
+from sandrepro.figures.snapshots import draw_snapshot_columns
 
 #: Height over width of each snapshot view (-).
 PANEL_ASPECT = 0.42
@@ -30,14 +29,9 @@ def draw(traction_case, braking_case, outputs: list[str | Path],
     wheel_radius : float
         Wheel radius R (mm).
     """
-    with paper_style() as plt:
-        fig, axes = plt.subplots(3, 2, figsize=(7.2, 5.2), layout="constrained")
-        snapshot_panels(axes[:, 0], traction_case, ["(a) traction", "(b) traction",
-                                                   "(c) traction"], wheel_radius, PANEL_ASPECT)
-        snapshot_panels(axes[:, 1], braking_case, ["(d) braking", "(e) braking",
-                                                  "(f) braking"], wheel_radius, PANEL_ASPECT)
-        case = traction_case if traction_case is not None else braking_case
-        name = display_label("size", case.attrs.get("label", "")) if case is not None else ""
-        fig.suptitle(f"Fracture of a single particle {name}".strip())
-        save(fig, outputs)
-        plt.close(fig)
+    case = traction_case if traction_case is not None else braking_case
+    name = display_label("size", case.attrs.get("label", "")) if case is not None else ""
+    columns = [(traction_case, ["(a) traction", "(b) traction", "(c) traction"]),
+               (braking_case, ["(d) braking", "(e) braking", "(f) braking"])]
+    draw_snapshot_columns(columns, outputs, wheel_radius, (7.2, 5.2), PANEL_ASPECT,
+                          f"Fracture of a single particle {name}".strip())

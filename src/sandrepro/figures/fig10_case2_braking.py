@@ -4,8 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sandrepro.figures import paper_style, save
-from sandrepro.figures.snapshots import snapshot_panels
+from sandrepro.figures.snapshots import draw_snapshot_columns
 
 #: Height over width of each snapshot view (-).
 PANEL_ASPECT = 0.22
@@ -23,9 +22,5 @@ def draw(case, outputs: list[str | Path], wheel_radius: float = 500.0) -> None:
     wheel_radius : float
         Wheel radius R (mm).
     """
-    with paper_style() as plt:
-        fig, axes = plt.subplots(3, 1, figsize=(7.2, 5.4), layout="constrained")
-        snapshot_panels(list(axes), case, ["(a)", "(b)", "(c)"], wheel_radius, PANEL_ASPECT)
-        fig.suptitle("Fracture of Case 2 under braking (Case 2-2)")
-        save(fig, outputs)
-        plt.close(fig)
+    draw_snapshot_columns([(case, ["(a)", "(b)", "(c)"])], outputs, wheel_radius, (7.2, 5.4),
+                          PANEL_ASPECT, "Fracture of Case 2 under braking (Case 2-2)")

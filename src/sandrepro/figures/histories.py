@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from sandrepro.analysis.claims import aspect_of, count_of, size_of
 from sandrepro.analysis.datasets import NORMALISED_VARIABLE, select_operation
+from sandrepro.figures import paper_style, save
 
 YLABEL = "Adhesion enhancement (-)"
 YLABEL_NORM = "Normalised adhesion enhancement (-)"
@@ -40,8 +42,6 @@ def legend_label(ds, i: int, study: str) -> str:
 
 def order_cases(ds):
     """Cases sorted by size, aspect ratio or particle count (config order if unknown)."""
-    from sandrepro.analysis.claims import aspect_of, count_of, size_of
-
     study = ds.attrs.get("study", "")
     key = {"size": size_of, "shape": aspect_of, "number": count_of}.get(study)
     if key is None or ds.sizes["case"] == 0:
@@ -92,8 +92,6 @@ def draw_study(ds, operation: str, outputs, title: str, reference: float | None 
     reference : float, optional
         A paper value (-) drawn as a dashed line on panel (b), e.g. its per-fragment peak.
     """
-    from sandrepro.figures import paper_style, save
-
     study = ds.attrs.get("study", "")
     sub = select_operation(ds, operation)
     with paper_style() as plt:
@@ -108,3 +106,21 @@ def draw_study(ds, operation: str, outputs, title: str, reference: float | None 
         fig.suptitle(title)
         save(fig, outputs)
         plt.close(fig)
+
+
+def study_figure(number: int, study: str, operation: str, title: str,
+                 reference: float | None = None):
+    """The ``draw(ds, outputs)`` of paper figure ``number``: :func:`draw_study` of the
+    ``operation`` cases of the ``study`` dataset, titled ``title``, with the paper value
+    ``reference`` (-) dashed on panel (b) when given."""
+
+    def draw(ds, outputs) -> None:
+        draw_study(ds, operation, outputs, title, reference=reference)
+
+    draw.__doc__ = (
+        f"Draw Fig. {number} from the ``{study}`` study dataset (its {operation} cases).\n\n"
+        "Parameters\n----------\nds : xarray.Dataset\n    Study dataset "
+        f"(:func:`sandrepro.analysis.datasets.study_dataset`) of the ``{study}`` study.\n"
+        "outputs : list of path\n    Files to write (``.png``, ``.pdf``).\n"
+    )
+    return draw

@@ -12,6 +12,7 @@ import re
 import numpy as np
 
 from sandrepro.analysis.datasets import has_snapshots, snapshot_fragments
+from sandrepro.figures import paper_style, save
 
 RAIL_COLOUR = "#b9bec6"
 WHEEL_COLOUR = "0.25"
@@ -165,3 +166,20 @@ def snapshot_panels(axes, case, titles: list[str], wheel_radius: float,
             draw_snapshot(ax, case, picks[k], wheel_radius, t, aspect)
         else:
             no_snapshot_panel(ax, t)
+
+
+def draw_snapshot_columns(columns: list[tuple[object, list[str]]], outputs, wheel_radius: float,
+                          figsize: tuple[float, float], aspect: float, title: str) -> None:
+    """A figure of three snapshot rows, one column per ``(case, three panel titles)``.
+
+    ``case`` is a run file (or None: empty panels); ``wheel_radius`` R (mm); ``figsize``
+    (inch); ``aspect`` the height over width of each view (-).
+    """
+    with paper_style() as plt:
+        fig, axes = plt.subplots(3, len(columns), figsize=figsize, layout="constrained")
+        axes = np.asarray(axes).reshape(3, len(columns))
+        for j, (case, titles) in enumerate(columns):
+            snapshot_panels(list(axes[:, j]), case, titles, wheel_radius, aspect)
+        fig.suptitle(title)
+        save(fig, outputs)
+        plt.close(fig)
