@@ -1,7 +1,8 @@
-"""Paper-style figures: one module per figure, one shared matplotlib style.
+"""Paper-style figures: one module per figure, one shared matplotlib style, one registry.
 
-Every figure function takes data (meshes, datasets) and an output stem and
-writes ``<stem>.png`` and ``<stem>.pdf`` atomically.
+Every figure's ``draw`` takes data (meshes, run files, study datasets) and the output files
+and writes each (``.png``, ``.pdf``) atomically. :mod:`~sandrepro.figures.registry` lists the
+figures (module, caption, report category, inputs) for the workflow, the report and the tests.
 """
 
 from __future__ import annotations
