@@ -12,7 +12,7 @@ import sys
 
 import yaml
 
-from sandrepro.solver.explicit import smooth_step
+from sandrepro.solver.amplitude import smooth_step
 from sandrepro.wheel_rail import MAX_PRELOAD_EXTENSIONS
 
 KEYS = (

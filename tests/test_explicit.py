@@ -8,7 +8,9 @@ import pytest
 
 from sandrepro.geometry.cohesive_insertion import insert_cohesive
 from sandrepro.geometry.meshing import mesh_ellipse
-from sandrepro.solver.explicit import ACC_N_DELETED, DEFAULT_SAFETY, Model, RigidPlane, Solver
+from sandrepro.solver.model import Model, RigidPlane
+from sandrepro.solver.solver import DEFAULT_SAFETY, Solver
+from sandrepro.solver.state import ACC_N_DELETED
 from sandrepro.verify import bulk as vb
 
 QUARTZ = np.array([[63000.0, 0.22, 2.5e-9]])

@@ -17,7 +17,7 @@ import pytest
 from sandrepro import contact as C
 from sandrepro.geometry.cohesive_insertion import insert_cohesive
 from sandrepro.geometry.meshing import mesh_ellipse
-from sandrepro.wheel_rail import stepping
+from sandrepro.solver import wheel_contact
 
 K_N = 63000.0
 
@@ -43,7 +43,7 @@ def contact_data(mesh, x):
     seg = C.particle_segments(mesh)
     work = C.allocate_pair_work(n, seg.n)
     on, mu = C.default_class_tables(0.5)
-    cd = stepping.ContactData(
+    cd = wheel_contact.ContactData(
         np.zeros(0, np.int64), np.zeros(n), np.zeros(n), np.zeros(n), np.full(n, K_N),
         np.zeros(n), np.zeros(n), np.ones(n), np.full(n, 0.5), np.zeros(n),
         np.zeros((n, 2)), np.zeros((n, 2)), seg.nodes, seg.active(), seg.excl, seg.cls,
@@ -54,7 +54,8 @@ def contact_data(mesh, x):
         work.pair_seg, work.x_ref, work.meta, work.fmeta, np.full((n, 2), -2.0),
         np.ones((2, 2)), np.zeros(n), 0.0,
     )
-    stepping.refresh_surfaces(x, mesh.cohesive, np.zeros(mesh.n_cohesive, np.bool_), cd, K_N, 1.0)
+    wheel_contact.refresh_surfaces(x, mesh.cohesive, np.zeros(mesh.n_cohesive, np.bool_), cd,
+                                   K_N, 1.0)
     return cd
 
 
@@ -90,10 +91,10 @@ def test_face_deleted_under_compression_keeps_its_load_and_energy(delta):
     dissipated = np.zeros(mesh.n_cohesive)
     e_coh = 0.5 * K_N * w * 2 * delta**2  # compression energy at the two node pairs
     dissipated[e] = e_coh  # what the cohesive kernel books at deletion
-    handed = stepping.hand_over_compression(x, mesh.cohesive, deleted, cd.coh_alive, dissipated,
-                                      K_N, 1.0)
+    handed = wheel_contact.hand_over_compression(x, mesh.cohesive, deleted, cd.coh_alive,
+                                                 dissipated, K_N, 1.0)
     assert handed == pytest.approx(e_coh, rel=1e-9) and dissipated[e] == pytest.approx(0.0)
-    stepping.refresh_surfaces(x, mesh.cohesive, deleted, cd, K_N, 1.0)
+    wheel_contact.refresh_surfaces(x, mesh.cohesive, deleted, cd, K_N, 1.0)
     f, pen, n, e_pen = contact_force(cd, x)
     assert n == 4 and pen == pytest.approx(delta, rel=1e-6)  # two node pairs, two passes
     # the top face's node pair (c[2], c[3]) gets the element's compression k_n w delta

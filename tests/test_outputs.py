@@ -9,7 +9,8 @@ import xarray as xr
 
 from sandrepro.geometry.cohesive_insertion import insert_cohesive
 from sandrepro.geometry.meshing import mesh_ellipse
-from sandrepro.solver.explicit import Model, RigidPlane, Solver
+from sandrepro.solver.model import Model, RigidPlane
+from sandrepro.solver.solver import Solver
 from sandrepro.solver.history import snapshots_dataset, write_netcdf, write_vtu
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from sandrepro import wheel_rail as wr
+from sandrepro.solver.wheel_contact import W_MAXPEN
 from sandrepro.verify.wheel_rail_cases import _config
 
 # A coarse, short rail that settles in a few seconds (the paper config is in verify).
@@ -65,7 +66,7 @@ def test_preload_energy_balance_closes(settled):
 
 def test_wheel_contact_penetration_is_a_small_fraction_of_the_element(settled):
     _, _, ws, _ = settled
-    assert ws[wr.W_MAXPEN] < 0.05 * 0.1  # 5 % of the 0.1 mm particle element
+    assert ws[W_MAXPEN] < 0.05 * 0.1  # 5 % of the 0.1 mm particle element
 
 
 @pytest.mark.parametrize("operation", ["traction", "braking"])

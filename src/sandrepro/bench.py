@@ -25,7 +25,7 @@ the real one (:func:`sandrepro.wheel_rail.settle_preload`, then
 Reported: steps/s, element updates/s ((triangles + cohesive elements) x steps / s), the
 share of wall time spent in contact, peak memory and the projected wall time of the
 full case. The contact share: after each chunk, the step's contact call
-(:func:`sandrepro.wheel_rail.finish_step`: node-to-segment and wheel contact) is timed
+(:func:`sandrepro.solver.wheel_contact.contact_step`: node-to-segment and wheel contact) is timed
 on copies of the state, with and without a forced rebuild of the pair list; the
 chunk's contact time is ``steps x t_contact + rebuilds x t_rebuild`` with the
 rebuilds the chunk actually did.
@@ -44,8 +44,12 @@ import numba
 import numpy as np
 
 from sandrepro import wheel_rail as wr
-from sandrepro.solver.explicit import ACC_TIME
-from sandrepro.wheel_rail import stepping
+from sandrepro.elements import triangle as bk
+from sandrepro.solver import wheel_contact
+from sandrepro.solver.integrator import cohesive_by_colour, kick_drift_nodes
+from sandrepro.solver.model import Model
+from sandrepro.solver.solver import Solver
+from sandrepro.solver.state import ACC_N_DELETED, ACC_TIME
 
 DEFAULT_STEPS = 2000
 
@@ -54,7 +58,6 @@ def build_problem(diameter: float = 10.0, size: float = 0.1, speed: float = 1000
     """Model of the benchmark disc; returns ``(model, mesh)``."""
     from sandrepro.geometry.cohesive_insertion import insert_cohesive
     from sandrepro.geometry.meshing import mesh_ellipse
-    from sandrepro.solver.explicit import Model
 
     nodes, tri = mesh_ellipse(diameter, diameter, size, boundary_seed_factor=1.0)
     mesh = insert_cohesive(nodes, tri)
@@ -90,9 +93,6 @@ def profile_parts(solver, st, n: int = 50) -> dict:
     owned triangles minus their bulk forces, plus the update of the other nodes;
     ``cohesive``: all cohesive elements. Works on copies: ``st`` is not changed.
     """
-    from sandrepro.elements import triangle as bk
-    from sandrepro.solver.explicit import _cohesive, _kick_drift_nodes
-
     b = solver.bulk
     x, v = st.x.copy(), st.v.copy()
     f = np.zeros_like(st.f)
@@ -114,10 +114,10 @@ def profile_parts(solver, st, n: int = 50) -> dict:
                                    b.material_id, b.lame, b.visc, b.n_owned, vs)
 
     def other_nodes():
-        _kick_drift_nodes(x, v, f, b.inv_mass, 0.0, b.other_nodes)
+        kick_drift_nodes(x, v, f, b.inv_mass, 0.0, b.other_nodes)
 
     def cohesive():
-        _cohesive(x, solver.coh, arrays)
+        cohesive_by_colour(x, solver.coh, arrays)
 
     for fn in (bulk, bulk_owned, fused, other_nodes, cohesive):
         fn()
@@ -130,10 +130,6 @@ def profile_parts(solver, st, n: int = 50) -> dict:
 
 def run_benchmark(steps: int = DEFAULT_STEPS, threads: list[int] | None = None) -> dict:
     """Run the solver benchmark; returns a JSON-ready dict."""
-    import numba
-
-    from sandrepro.solver.explicit import ACC_N_DELETED, Solver
-
     threads = threads or [1, 2]
     t0 = time.perf_counter()
     model, mesh = build_problem()
@@ -240,8 +236,8 @@ def case_config(config: dict, start: float = DEFAULT_START,
 def _contact_calls(n, rebuild, dt, st, acc, ws, wp, cd, mass):
     """Call the step's contact routine ``n`` times (rebuilding the pairs if ``rebuild``)."""
     for _ in range(n):
-        ws[stepping.W_P_REBUILD] = 1.0 if rebuild else 0.0
-        stepping.finish_step(dt, st, acc, ws, wp, cd, mass)
+        ws[wheel_contact.W_P_REBUILD] = 1.0 if rebuild else 0.0
+        wheel_contact.contact_step(dt, st, acc, ws, wp, cd, mass)
 
 
 def _copies(setup, st, ws):
@@ -295,77 +291,105 @@ def run_case_benchmark(case: str = DEFAULT_CASE, travel: float = DEFAULT_TRAVEL,
 
     if config is None:
         config = load(default_config_path())
-    full_travel = float(config["wheel"]["travel"])
     if threads:
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     t0 = time.perf_counter()
-    cfg = case_config(config, start, travel)
-    setup = wr.build(cfg, case)
+    setup = wr.build(case_config(config, start, travel), case)
     t_build = time.perf_counter() - t0
+    t_warm = _warm_up(setup)
     sv = setup.solver
-    n_el = sv.model.n_triangles + sv.model.n_cohesive
-    # warm-up on copies: compiles (or loads from the cache) the step loop and the timer
-    t0 = time.perf_counter()
-    warm = copy.copy(setup)
-    st_w = sv.initial_state()
-    ws_w = wr.initial_wheel_state(warm)
-    warm.cd = _copies(setup, st_w, ws_w)[3]
-    wr.advance(warm, st_w, ws_w, 2, travel_end=np.inf)
-    time_contact(warm, st_w, ws_w, calls=1, reps=1)
-    t_warm = time.perf_counter() - t0
-
     st = sv.initial_state()
     ws = wr.initial_wheel_state(setup)
     t0 = time.perf_counter()
     pre = wr.settle_preload(setup, st, ws)
     t_pre = time.perf_counter() - t0
     n_pre = st.step
-    rebuilds = float(ws[stepping.W_REBUILDS])
     t_c, t_b = time_contact(setup, st, ws)
-    contact_pre = n_pre * t_c + rebuilds * t_b
-    speed = setup.wp.speed
-    per_chunk = max(1, int(round(CHUNK_TRAVEL / (speed * sv.dt))))
-    chunks = []
-    t_roll = 0.0
-    contact_roll = 0.0
-    done = False
-    while not done:
-        s0, n0, r0 = float(ws[stepping.W_S]), st.step, float(ws[stepping.W_REBUILDS])
-        t0 = time.perf_counter()
-        _, done = wr.advance(setup, st, ws, per_chunk, travel_end=travel)
-        wall = time.perf_counter() - t0
-        if not (np.isfinite(st.x).all() and np.isfinite(ws).all()):
-            raise FloatingPointError(f"non-finite state at step {st.step}, travel "
-                                     f"{ws[stepping.W_S]:.3f} mm")
-        steps = st.step - n0
-        t_c, t_b = time_contact(setup, st, ws)
-        contact = steps * t_c + (float(ws[stepping.W_REBUILDS]) - r0) * t_b
-        t_roll += wall
-        contact_roll += contact
-        chunks.append({
-            "travel_mm": round(float(ws[stepping.W_S]), 4),
-            "steps": int(steps),
-            "steps_per_s": steps / wall,
-            "contact_share": min(1.0, contact / wall),
-            "contact_us_per_call": 1e6 * t_c,
-            "rebuilds": int(float(ws[stepping.W_REBUILDS]) - r0),
-            "deleted_cohesive": int(st.deleted.sum()),
-        })
-        if s0 >= float(ws[stepping.W_S]) and steps == 0:
-            break
-    n_roll = st.step - n_pre
-    roll_rate = n_roll / t_roll
-    total_wall = t_pre + t_roll
-    accel = setup.wp.accel_time
-    roll_full = int(math.ceil((full_travel / speed + 0.5 * accel) / sv.dt))
-    first = next((c["travel_mm"] for c in chunks if c["deleted_cohesive"] > 0), None)
-    n_coh = setup.particle_cohesive
-    return {
+    contact_pre = n_pre * t_c + float(ws[wheel_contact.W_REBUILDS]) * t_b
+    chunks, t_roll, contact_roll = _roll_in_chunks(setup, st, ws, travel)
+    out = {
         "problem": (f"{case}: particle at {start:g} mm, rail fine stretch moved with it, "
                     f"preload then {travel:g} mm of travel"),
         "case": case,
         "start_mm": float(start),
         "travel_mm": float(travel),
+        "build_s": t_build,
+        "warmup_s": t_warm,
+        "preload_steps": int(n_pre),
+        "preload_wall_s": t_pre,
+        "preload_settled": bool(pre["settled"]),
+    }
+    out.update(_case_rates(setup, st, n_pre, t_pre, t_roll, contact_pre, contact_roll,
+                           float(config["wheel"]["travel"])))
+    out["first_deletion_travel_mm"] = next(
+        (c["travel_mm"] for c in chunks if c["deleted_cohesive"] > 0), None)
+    out["chunks"] = chunks
+    return out
+
+
+def _warm_up(setup) -> float:
+    """Compile (or load from the cache) the step loop and the contact timer, on copies (s)."""
+    t0 = time.perf_counter()
+    warm = copy.copy(setup)
+    st_w = setup.solver.initial_state()
+    ws_w = wr.initial_wheel_state(warm)
+    warm.cd = _copies(setup, st_w, ws_w)[3]
+    wr.advance(warm, st_w, ws_w, 2, travel_end=np.inf)
+    time_contact(warm, st_w, ws_w, calls=1, reps=1)
+    return time.perf_counter() - t0
+
+
+def _roll_in_chunks(setup, st, ws, travel: float) -> tuple[list[dict], float, float]:
+    """Roll to ``travel`` in chunks of :data:`CHUNK_TRAVEL` mm, each timed with its contact share.
+
+    Returns the chunk rows, the rolling wall time (s) and its contact time (s).
+    """
+    sv = setup.solver
+    per_chunk = max(1, int(round(CHUNK_TRAVEL / (setup.wp.speed * sv.dt))))
+    chunks = []
+    t_roll = 0.0
+    contact_roll = 0.0
+    done = False
+    while not done:
+        s0, n0 = float(ws[wheel_contact.W_S]), st.step
+        r0 = float(ws[wheel_contact.W_REBUILDS])
+        t0 = time.perf_counter()
+        _, done = wr.advance(setup, st, ws, per_chunk, travel_end=travel)
+        wall = time.perf_counter() - t0
+        if not (np.isfinite(st.x).all() and np.isfinite(ws).all()):
+            raise FloatingPointError(f"non-finite state at step {st.step}, travel "
+                                     f"{ws[wheel_contact.W_S]:.3f} mm")
+        steps = st.step - n0
+        t_c, t_b = time_contact(setup, st, ws)
+        contact = steps * t_c + (float(ws[wheel_contact.W_REBUILDS]) - r0) * t_b
+        t_roll += wall
+        contact_roll += contact
+        chunks.append({
+            "travel_mm": round(float(ws[wheel_contact.W_S]), 4),
+            "steps": int(steps),
+            "steps_per_s": steps / wall,
+            "contact_share": min(1.0, contact / wall),
+            "contact_us_per_call": 1e6 * t_c,
+            "rebuilds": int(float(ws[wheel_contact.W_REBUILDS]) - r0),
+            "deleted_cohesive": int(st.deleted.sum()),
+        })
+        if s0 >= float(ws[wheel_contact.W_S]) and steps == 0:
+            break
+    return chunks, t_roll, contact_roll
+
+
+def _case_rates(setup, st, n_pre: int, t_pre: float, t_roll: float, contact_pre: float,
+                contact_roll: float, full_travel: float) -> dict:
+    """Sizes, rates, contact shares and the projection to the full travel (mm)."""
+    sv = setup.solver
+    n_el = sv.model.n_triangles + sv.model.n_cohesive
+    n_roll = st.step - n_pre
+    roll_rate = n_roll / t_roll
+    total_wall = t_pre + t_roll
+    roll_full = int(math.ceil((full_travel / setup.wp.speed + 0.5 * setup.wp.accel_time)
+                              / sv.dt))
+    n_coh = setup.particle_cohesive
+    return {
         "n_nodes": sv.model.n_nodes,
         "n_triangles": sv.model.n_triangles,
         "n_rail_triangles": setup.n_rail_triangles,
@@ -373,10 +397,6 @@ def run_case_benchmark(case: str = DEFAULT_CASE, travel: float = DEFAULT_TRAVEL,
         "dt_s": sv.dt,
         "threads": numba.get_num_threads(),
         "numba_threading_layer": numba.threading_layer(),
-        "build_s": t_build,
-        "warmup_s": t_warm,
-        "preload_steps": int(n_pre),
-        "preload_wall_s": t_pre,
         "rolling_steps": int(n_roll),
         "rolling_wall_s": t_roll,
         "steps": int(st.step),
@@ -389,13 +409,10 @@ def run_case_benchmark(case: str = DEFAULT_CASE, travel: float = DEFAULT_TRAVEL,
         "contact_share_rolling": contact_roll / t_roll,
         "deleted_cohesive": int(st.deleted.sum()),
         "fraction_deleted": float(st.deleted.sum()) / n_coh if n_coh else 0.0,
-        "first_deletion_travel_mm": first,
-        "preload_settled": bool(pre["settled"]),
         "peak_rss_mib": _peak_rss_mib(),
         "full_travel_mm": full_travel,
         "projected_full_steps": int(n_pre + roll_full),
         "projected_full_wall_s": t_pre + roll_full / roll_rate,
-        "chunks": chunks,
     }
 
 

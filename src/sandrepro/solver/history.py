@@ -1,4 +1,4 @@
-"""Outputs of the explicit solver: time histories and snapshots (netCDF), VTU files.
+"""What an explicit run records: time histories and snapshots (netCDF), VTU files.
 
 Every netCDF variable carries ``attrs["units"]`` and ``attrs["long_name"]``. netCDF
 files are written atomically: to a temporary name in the target directory, then
@@ -14,6 +14,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from sandrepro.solver.state import ACC_N_DELETED
 
 #: units and long names of the history variables
 HISTORY_VARIABLES = {
@@ -59,8 +61,6 @@ class History:
 
     def record(self, solver, st, extra: dict | None = None) -> None:
         """Append the energies, reactions and platen forces of ``st``."""
-        from sandrepro.solver.explicit import ACC_N_DELETED
-
         self.time.append(st.time)
         self._add("step", st.step)
         for k, val in solver.energies(st).items():

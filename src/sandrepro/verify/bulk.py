@@ -306,7 +306,8 @@ def wave_speed(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QU
     velocity : imposed x-velocity of the left end, mm/s.
     stations : x positions (mm) where the arrival of ``velocity / 2`` is timed.
     """
-    from sandrepro.solver.explicit import Model, Solver
+    from sandrepro.solver.model import Model
+    from sandrepro.solver.solver import Solver
 
     nodes, tri = mesh_rectangle(length, height, size)
     n = nodes.shape[0]
@@ -376,7 +377,8 @@ def energy(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QUARTZ
     steps : number of steps.
     """
     from sandrepro.geometry.meshing import mesh_ellipse
-    from sandrepro.solver.explicit import Model, Solver
+    from sandrepro.solver.model import Model
+    from sandrepro.solver.solver import Solver
 
     nodes, tri = mesh_ellipse(diameter, diameter, size)
     model = Model(nodes, tri, np.array([[E, nu, rho]]), bulk_viscosity=(0.0, 0.0),
@@ -409,7 +411,7 @@ def critical_increment(solver, iterations: int = 500, seed: int = 0) -> float:
     kernel of the driver (bulk, cohesive, platens) at a small amplitude about the
     reference state (linearised; no damage is reached). Viscosity is not included.
     """
-    from sandrepro.solver.explicit import initialize
+    from sandrepro.solver.integrator import initialize
 
     m = solver.model
     rng = np.random.default_rng(seed)
@@ -443,7 +445,8 @@ def stable_increment(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"],
     """
     from sandrepro.geometry.cohesive_insertion import insert_cohesive
     from sandrepro.geometry.meshing import mesh_ellipse
-    from sandrepro.solver.explicit import Model, Solver
+    from sandrepro.solver.model import Model
+    from sandrepro.solver.solver import Solver
 
     nodes, tri = mesh_ellipse(diameter, diameter, size)
     meshes = {"bulk": (nodes, tri)}

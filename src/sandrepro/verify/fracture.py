@@ -90,7 +90,9 @@ def brazilian_disc(E: float = 63000.0, nu: float = 0.22, rho: float = 2.5e-9,
     from sandrepro.geometry.cohesive_insertion import insert_cohesive
     from sandrepro.geometry.meshing import mesh_ellipse
     from sandrepro.materials.traction_separation import params_array
-    from sandrepro.solver.explicit import ACC_N_DELETED, Model, RigidPlane, Solver
+    from sandrepro.solver.model import Model, RigidPlane
+    from sandrepro.solver.solver import Solver
+    from sandrepro.solver.state import ACC_N_DELETED
 
     r = diameter / 2.0
     t = 1.0

@@ -10,10 +10,10 @@ r"""Verification of Coulomb friction in the node-to-segment contact: a block sli
     the rail, and the measured ratio was 0.85 at mu = 0.5). Both bodies are deformable and
     touch through the project's two-pass node-to-segment penalty contact with
     elastic-stick Coulomb friction (:func:`sandrepro.contact.segment_contact_step`),
-    advanced by the explicit pieces :mod:`sandrepro.wheel_rail` uses
-    (``explicit._kick_drift`` and ``explicit._forces``, contact forces added after the
-    bulk forces). While it slides steadily (after a start-up window) the time-averaged
-    contact force on the block gives
+    advanced by the integrator the wheel-rail runs use (:mod:`sandrepro.solver.integrator`,
+    its contact step without a wheel; carriage and load ramped by the model). While it
+    slides steadily (after a start-up window) the time-averaged contact force on the
+    block gives
 
     * ``F_t / F_n = mu`` (2 %): the tangential over the normal contact force;
     * ``F_n = p w t`` (2 %): the normal contact force equals the applied load;
@@ -37,13 +37,23 @@ Units: mm, N, MPa, t, s; energy mJ. Plane strain, thickness 1 mm (forces per mm)
 
 from __future__ import annotations
 
-import inspect
 import math
 
 import numpy as np
 
 from sandrepro import contact as ct
-from sandrepro.solver import explicit as ex
+from sandrepro.solver.amplitude import smooth_step
+from sandrepro.solver.integrator import WheelStep
+from sandrepro.solver.model import Model
+from sandrepro.solver.solver import DEFAULT_SAFETY, Solver
+from sandrepro.solver.wheel_contact import (
+    W_FRICTION,
+    W_MAXPEN,
+    W_SIZE,
+    ContactData,
+    WheelParams,
+    refresh_surfaces,
+)
 from sandrepro.verify import check, register, result
 
 QUARTZ = (63000.0, 0.22, 2.5e-9)  # E (MPa), nu, rho (t/mm^3)
@@ -94,11 +104,75 @@ def _block_segments(nx: int, ny: int, offset: int, triangles: np.ndarray) -> ct.
                        -np.ones(n, np.int64))
 
 
-def _amplitude_integral(t: float, ramp: float) -> float:
-    """Integral (s) of the smooth-step amplitude from 0 to ``t`` (0 for ``t <= 0``)."""
-    if t <= 0.0:
-        return 0.0
-    return float(ex.smooth_step(t, ramp)[2])
+def _block_contact(nodes, seg, node_class, mu, penalty, capture, ext_tol, skin) -> tuple:
+    """:data:`~sandrepro.solver.wheel_contact.ContactData` of the block on the rail.
+
+    Node-to-segment penalty ``penalty * l_trib`` (N/mm), stick stiffness the same,
+    no contact damping; no wheel (its candidate list is empty) and no cohesive elements.
+    """
+    n = nodes.shape[0]
+    work = ct.allocate_pair_work(n, seg.n)
+    cd = ContactData(
+        wheel_nodes=np.zeros(0, np.int64), coef_node=np.zeros(n), k_node=np.zeros(n),
+        kt_node=np.zeros(n), coef_seg=np.full(n, float(penalty)), k_seg=np.zeros(n),
+        kt_seg=np.zeros(n), k_scale=np.ones(n), mu_node=np.zeros(n), l_trib=np.zeros(n),
+        slip_wheel=np.zeros((n, 2)), slip_seg=np.zeros((n, 2)), seg_nodes=seg.nodes,
+        seg_active=seg.active(), seg_excl=seg.excl, seg_class=seg.cls,
+        seg_cohesive=seg.cohesive, node_class=node_class,
+        contact_on=np.array([[False, True], [True, False]]),
+        mu_matrix=np.array([[0.0, mu], [mu, 0.0]]), node_group=np.arange(n, dtype=np.int64),
+        glue=np.full((n, 2), -1, np.int64), coh_alive=np.ones(0, np.bool_),
+        capture=float(capture), ext_tol=float(ext_tol), skin=float(skin), cell_size=0.0,
+        **vars(work), pen_off=np.full((n, 2), -2.0), k_class=np.ones((2, 2)),
+        kt_used=np.zeros(n), contact_damping=0.0,
+    )
+    refresh_surfaces(nodes, np.zeros((0, 4), np.int64), np.zeros(0, np.bool_), cd)
+    return cd
+
+
+def _drag(sv, st, cd, n_steps, t_meas, damping, blk, held, bottom, rail_top, load_time,
+          load_total):
+    """Step the block through the integrator; sum the contact force over the window.
+
+    The contact force on the block is the sum of its nodal forces less the applied
+    load (its elements' internal forces sum to zero); the friction dissipation and the
+    penetration of each step are read from the wheel-state slots the contact step
+    fills. Returns ``[-F_x dt, F_y dt, friction dissipation, window time]`` summed over
+    the window, the positions (bottom row, rail top) at its start, the largest
+    penetration and the largest one in the window (mm).
+    """
+    x, v, f = st.x, st.v, st.f
+    mass = sv.mass
+    free = sv.bulk.inv_mass > 0.0
+    v_rel = np.zeros_like(v)
+    ws = np.zeros(W_SIZE)
+    idle = WheelParams(radius=1.0, mass=1.0, load=0.0, load_ramp_time=0.0, preload_time=-1.0,
+                       accel_time=0.0, speed=0.0, slip_factor=0.0, damping=0.0)
+    wheel = WheelStep(ws, idle, cd, np.inf)
+    sums = np.zeros(4)
+    max_pen = pen_meas = 0.0
+    x_start = None
+    for _ in range(n_steps):
+        friction0 = ws[W_FRICTION]
+        ws[W_MAXPEN] = 0.0
+        _, _, wheel = sv.advance(st, 1, wheel)
+        t1 = st.time
+        pen = ws[W_MAXPEN]
+        fc_x = f[blk, 0].sum()
+        fc_y = f[blk, 1].sum() - smooth_step(t1, load_time)[0] * load_total
+        if damping > 0.0:
+            # damping of the motion relative to steady sliding (rail at rest, block
+            # with the carriage): zero in the steady state, it only takes out vibration
+            v_rel[:] = v
+            v_rel[blk, 0] -= v[held[0], 0]
+            f[free] -= damping * (mass[:, None] * v_rel)[free]
+        max_pen = max(max_pen, pen)
+        if t1 > t_meas:
+            if x_start is None:
+                x_start = (x[bottom, 0].mean(), x[rail_top, 0].mean())
+            sums += (-fc_x * sv.dt, fc_y * sv.dt, ws[W_FRICTION] - friction0, sv.dt)
+            pen_meas = max(pen_meas, pen)
+    return sums, x_start, max_pen, pen_meas
 
 
 @register("sliding-friction")
@@ -175,8 +249,15 @@ def sliding_friction(mu: float = 0.5, reference_mu: float | None = None,
     load_y = np.full(top.size, -pressure * dx_b)
     load_y[[0, -1]] *= 0.5
     applied = pressure * block_width  # N (per mm of thickness)
-    model = ex.Model(nodes, tri, np.array([STEEL, QUARTZ]), material_id=mat_id, fixed=fixed,
-                     prescribed=prescribed)
+    t_pre = load_time + hold_time
+    # the carriage: x velocity ramped on after the load and the hold
+    drag = np.zeros((n, 2))
+    drag[held, 0] = drag_speed
+    load = np.zeros((n, 2))
+    load[top, 1] = load_y
+    model = Model(nodes, tri, np.array([STEEL, QUARTZ]), material_id=mat_id, fixed=fixed,
+                  prescribed=prescribed, prescribed_velocity=drag, ramp_time=accel_time,
+                  ramp_start=t_pre, external_force=load, load_ramp_time=load_time)
     # ---- contact: rail top (class 0) and the block's outline (class 1), two-pass
     seg = ct.Segments.concatenate([
         ct.rail_segments(np.stack([rail_top[1:], rail_top[:-1]], 1), 0),
@@ -184,91 +265,20 @@ def sliding_friction(mu: float = 0.5, reference_mu: float | None = None,
     ])
     node_class = np.zeros(n, np.int64)
     node_class[blk] = ct.CLASS_PARTICLE
-    contact_on = np.array([[False, True], [True, False]])
-    mu_matrix = np.array([[0.0, mu], [mu, 0.0]])
-    active = seg.active()
-    glue = np.full((n, 2), -1, np.int64)
-    l_trib = np.zeros(n)
-    ct.tributary_lengths(nodes, seg.nodes, active, l_trib)
-    k_node = penalty * l_trib
-    kt_node = k_node.copy()
-    k_scale = np.ones(n)
-    work = ct.allocate_pair_work(n, seg.n)
-    slip = np.zeros((n, 2))
-    pen_off = np.full((n, 2), -2.0)
+    cd = _block_contact(nodes, seg, node_class, mu, penalty, capture, ext_tol, skin)
     # ---- increment: bulk and contact springs (a node may carry up to three) in square
-    probe = ex.Solver(model)
+    probe = Solver(model)
+    k_node = cd.k_seg
     sel = k_node > 0
     dt_c = float(np.min(2.0 * np.sqrt(probe.mass[sel] / (3.0 * k_node[sel]))))
-    dt = ex.DEFAULT_SAFETY / math.sqrt(probe.dt_stable ** -2 + dt_c ** -2)
-    sv = ex.Solver(model, dt=dt)
+    dt = DEFAULT_SAFETY / math.sqrt(probe.dt_stable ** -2 + dt_c ** -2)
+    sv = Solver(model, dt=dt)
     st = sv.initial_state()
-    arrays = st.arrays()
-    x, v, f, acc = st.x, st.v, st.f, st.acc
-    inv_mass, mass = sv.bulk.inv_mass, sv.mass
-    free = inv_mass > 0.0
-    fc = np.zeros((n, 2))
-    v_rel = np.zeros((n, 2))
-    t_pre = load_time + hold_time
     t_meas = t_pre + accel_time + startup
     n_steps = int(math.ceil((t_meas + window) / dt))
-    sums = np.zeros(4)  # -F_x dt, F_y dt, friction dissipation, window time
-    max_pen = 0.0
-    x_start = None
-    pen_meas = 0.0
-    rebuild = True
-
-    # the kernel's arguments by name (its list grows: class-pair penalty factors, the
-    # stick stiffness in use), so the case follows the kernel it verifies
-    values = {
-        "x": x, "v": v, "dt": dt, "seg_nodes": seg.nodes, "seg_active": active,
-        "seg_excl": seg.excl, "seg_class": seg.cls, "node_class": node_class,
-        "contact_on": contact_on, "mu_matrix": mu_matrix, "k_class": np.ones((2, 2)),
-        "glue": glue, "k_node": k_node, "kt_node": kt_node, "k_scale": k_scale,
-        "capture": capture, "ext_tol": ext_tol, "skin": skin, "cell_size": 0.0,
-        "slip": slip, "force": fc, "pen_off": pen_off, "kt_used": np.zeros(n),
-        "mass": np.ones(n), "damping_ratio": 0.0,
-        **{name: getattr(work, name) for name in (
-            "node_mark", "cell_start", "cell_fill", "cell_items", "seg_list", "seg_geom",
-            "node_normal", "slave_nodes", "pair_ptr", "pair_seg", "x_ref", "meta", "fmeta")},
-    }
-    arg_names = list(inspect.signature(ct.segment_contact_step.py_func).parameters)
-
-    def contact(force_rebuild):
-        values["force_rebuild"] = force_rebuild
-        values["pair_seg"] = work.pair_seg  # grown on overflow
-        return ct.segment_contact_step(*[values[name] for name in arg_names])
-
-    for _ in range(n_steps):
-        t0 = float(acc[ex.ACC_TIME])
-        t1 = t0 + dt
-        # prescribed drag: the mid-step speed that gives the exact displacement increment
-        v[held, 0] = drag_speed * (_amplitude_integral(t1 - t_pre, accel_time)
-                                  - _amplitude_integral(t0 - t_pre, accel_time)) / dt
-        ex._kick_drift(x, v, f, inv_mass, dt)
-        acc[ex.ACC_TIME] = t1
-        acc[ex.ACC_E_VISC] += ex._forces(sv.bulk, sv.coh, sv.pl, arrays, acc, dt)
-        fc[:] = 0.0
-        pen, n_c, _, _, _, d_fric = contact(rebuild)
-        if n_c < 0:  # pair list too short: grow it and redo the contact of this step
-            work.grow_pairs(-n_c)
-            pen, n_c, _, _, _, d_fric = contact(True)
-        rebuild = False
-        f += fc
-        f[top, 1] += ex.smooth_step(t1, load_time)[0] * load_y
-        if damping > 0.0:
-            # damping of the motion relative to steady sliding (rail at rest, block
-            # with the carriage): zero in the steady state, it only takes out vibration
-            v_rel[:] = v
-            v_rel[blk, 0] -= v[held[0], 0]
-            f[free] -= damping * (mass[:, None] * v_rel)[free]
-        acc[ex.ACC_STEP] += 1.0
-        max_pen = max(max_pen, pen)
-        if t1 > t_meas:
-            if x_start is None:
-                x_start = (x[bottom, 0].mean(), x[rail_top, 0].mean())
-            sums += (-fc[blk, 0].sum() * dt, fc[blk, 1].sum() * dt, d_fric, dt)
-            pen_meas = max(pen_meas, pen)
+    sums, x_start, max_pen, pen_meas = _drag(sv, st, cd, n_steps, t_meas, damping, blk, held,
+                                             bottom, rail_top, load_time, load_y.sum())
+    x = st.x
     if not np.isfinite(x).all():
         raise FloatingPointError("sliding-friction: non-finite state")
     f_t = sums[0] / sums[3]

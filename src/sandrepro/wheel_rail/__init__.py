@@ -3,10 +3,12 @@ r"""The paper's wheel-rail model: rigid wheel, deformable rail, cohesive particl
 Units: mm, N, MPa, t, s; energy mJ. Plane strain, thickness 1 mm. The rail top is
 y = 0, the wheel's initial contact point x = 0, the wheel moves towards +x.
 
-The subpackage owns the set-up of one case (:mod:`.setup`), the step kernels of
-the wheel and its contact (:mod:`.stepping`), what a run records (:mod:`.observables`:
-the adhesion enhancement ``mu``), the Hertz check (:mod:`.hertz`), fragment labels
-(:mod:`.fragment_labels`), the failure checks (:mod:`.failure`) and the run loop (:mod:`.run_loop`).
+The subpackage owns the set-up of one case (:mod:`.setup`), what a run records
+(:mod:`.observables`: :func:`~.observables.adhesion_enhancement` ``mu``), the Hertz check
+(:mod:`.hertz`), fragment labels (:mod:`.fragment_labels`), the failure checks
+(:mod:`.failure`) and the run loop (:mod:`.run_loop`). The wheel's step and its contact
+run inside the one integrator (:mod:`sandrepro.solver.integrator`,
+:mod:`sandrepro.solver.wheel_contact`).
 
 Wheel (rigid analytic circle, radius R, reference point at its centre)
 ----------------------------------------------------------------------

@@ -1,4 +1,6 @@
-"""Failure checks of a wheel-rail run (non-finite state, inverted triangles, runaway penetration, energy balance) and their exceptions.
+"""Failure checks of a wheel-rail run and their exceptions.
+
+Checked: non-finite state, inverted triangles, runaway penetration, energy balance.
 """
 
 from __future__ import annotations
@@ -7,9 +9,9 @@ import math
 
 import numpy as np
 
-from sandrepro.solver import explicit as ex
+from sandrepro.solver.state import State
+from sandrepro.solver.wheel_contact import W_MAXPEN, W_S, W_X, W_Y, WS_NAMES
 from sandrepro.wheel_rail.setup import WheelRailSetup
-from sandrepro.wheel_rail.stepping import W_MAXPEN, W_S, W_X, W_Y, WS_NAMES
 
 #: Defaults of the config's ``robustness`` block (the schema fills them; docs/robustness.md).
 ROBUSTNESS_DEFAULTS = {
@@ -119,7 +121,7 @@ def signed_areas(x: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
 
 
-def deepest_contact(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> tuple[int, float, str]:
+def deepest_contact(setup: WheelRailSetup, st: State, ws: np.ndarray) -> tuple[int, float, str]:
     """The node in contact deepest now: ``(node, penetration mm, kind)``; node -1 if none.
 
     Wheel contact: ``R - |x - c|`` of the wheel's candidate nodes; node-to-segment
@@ -143,7 +145,7 @@ def deepest_contact(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> tupl
     return best
 
 
-def check_state(setup: WheelRailSetup, st: ex.State, ws: np.ndarray, e: dict, limits: dict,
+def check_state(setup: WheelRailSetup, st: State, ws: np.ndarray, e: dict, limits: dict,
                 orientation: np.ndarray) -> RunFailure | None:
     """The first failure the state shows, or None.
 

@@ -1,4 +1,4 @@
-"""Hertz line contact of the wheel on the rail: the analytical solution and a fit of the computed pressure.
+"""Hertz line contact of the wheel on the rail: the analytical solution, a fit of the computed one.
 
 Units: mm, N, MPa.
 """
@@ -9,9 +9,9 @@ import math
 
 import numpy as np
 
-from sandrepro.solver import explicit as ex
+from sandrepro.solver.state import State
+from sandrepro.solver.wheel_contact import W_X, W_Y
 from sandrepro.wheel_rail.setup import WheelRailSetup
-from sandrepro.wheel_rail.stepping import W_X, W_Y
 
 
 def hertz_line_contact(load: float, radius: float, E: float, nu: float) -> tuple[float, float]:
@@ -25,7 +25,7 @@ def hertz_line_contact(load: float, radius: float, E: float, nu: float) -> tuple
     return a, 2.0 * load / (math.pi * a)
 
 
-def contact_pressure(setup: WheelRailSetup, st: ex.State, ws: np.ndarray):
+def contact_pressure(setup: WheelRailSetup, st: State, ws: np.ndarray):
     """Rail-top contact pressure (MPa) under the wheel: node x (mm), pressure (MPa)."""
     x = st.x[setup.rail_top_nodes]
     c = np.array([ws[W_X], ws[W_Y]])

@@ -1,4 +1,4 @@
-"""What a wheel-rail run records: energies, history rows (the adhesion enhancement mu) and snapshots.
+"""What a wheel-rail run records: energies, history rows (adhesion enhancement mu), snapshots.
 
 Units: mm, N, s; energy mJ.
 """
@@ -7,10 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from sandrepro.solver import explicit as ex
-from sandrepro.wheel_rail.fragment_labels import fragments
-from sandrepro.wheel_rail.setup import WheelRailSetup
-from sandrepro.wheel_rail.stepping import (
+from sandrepro.solver.state import ACC_E_COH, ACC_E_STRAIN, ACC_E_VISC, State
+from sandrepro.solver.wheel_contact import (
     W_DAMP,
     W_E_PEN,
     W_E_STICK,
@@ -32,12 +30,14 @@ from sandrepro.wheel_rail.stepping import (
     W_X,
     W_Y,
 )
+from sandrepro.wheel_rail.fragment_labels import fragments
+from sandrepro.wheel_rail.setup import WheelRailSetup
 
 #: Energies below this (mJ) count as nothing loaded yet (no balance error).
 ENERGY_FLOOR = 1e-9
 
 
-def energies(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
+def energies(setup: WheelRailSetup, st: State, ws: np.ndarray) -> dict:
     """Energies (mJ) of the coupled system and the balance error.
 
     ``E_kinetic`` counts the nodes (mid-step velocities) and the wheel's vertical
@@ -56,10 +56,10 @@ def energies(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
         "E_kinetic": ke_nodes + ke_wheel,
         "E_kinetic_particle": ke_particle,
         "E_kinetic_rail": ke_nodes - ke_particle,
-        "E_strain": float(acc[ex.ACC_E_STRAIN]),
-        "E_cohesive": float(acc[ex.ACC_E_COH]),
+        "E_strain": float(acc[ACC_E_STRAIN]),
+        "E_cohesive": float(acc[ACC_E_COH]),
         "E_fracture": float(st.dissipated.sum()),
-        "E_viscous": float(acc[ex.ACC_E_VISC]),
+        "E_viscous": float(acc[ACC_E_VISC]),
         "E_contact": float(ws[W_E_PEN] + ws[W_E_STICK]),
         "E_friction": float(ws[W_FRICTION]),
         "E_damping": float(ws[W_DAMP]),
@@ -76,14 +76,30 @@ def energies(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
     return e
 
 
-def record(setup: WheelRailSetup, st: ex.State, ws: np.ndarray, rows: list) -> dict:
+def adhesion_enhancement(f_x: float, load: float, traction: bool) -> float:
+    """The adhesion enhancement ``mu = s_op F_x / N`` (-) of the paper.
+
+    ``F_x`` (N) is the contact force on the wheel along the rail, ``N`` (N) the wheel
+    load; ``s_op = +1`` in traction (the force drives the wheel on) and ``-1`` in
+    braking (it holds the wheel back), so ``mu > 0`` when the contact resists the
+    operation. (Not the friction coefficient of the contact, ``friction.particle``.)
+    """
+    s_op = 1.0 if traction else -1.0
+    return s_op * f_x / load
+
+
+def is_traction(setup: WheelRailSetup) -> bool:
+    """Traction (the wheel turns faster than it rolls) or braking; a run without particle
+    says it by its slip."""
+    if setup.case is None:
+        return setup.wp.slip_factor != 0.0
+    return setup.case.operation == "traction"
+
+
+def record(setup: WheelRailSetup, st: State, ws: np.ndarray, rows: list) -> dict:
     """Append one history row (dict of floats) and return it."""
-    load = setup.wp.load
-    sign = 1.0 if (setup.case is None or setup.case.operation == "traction") else -1.0
-    if setup.case is None and setup.wp.slip_factor == 0.0:
-        sign = -1.0
     n_frag, _ = fragments(setup)
-    mu = sign * ws[W_FX] / load
+    mu = adhesion_enhancement(ws[W_FX], setup.wp.load, is_traction(setup))
     row = {
         "time": st.time,
         "wheel_displacement": float(ws[W_S]),
@@ -109,7 +125,7 @@ def record(setup: WheelRailSetup, st: ex.State, ws: np.ndarray, rows: list) -> d
     return row
 
 
-def snapshot(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
+def snapshot(setup: WheelRailSetup, st: State, ws: np.ndarray) -> dict:
     """Particle state for the figures (model order)."""
     nr = setup.n_rail_nodes
     _, labels = fragments(setup)

@@ -5,15 +5,22 @@ from __future__ import annotations
 
 import math
 import os
+import resource
 import time as _time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numba
 import numpy as np
+from tqdm import tqdm
 
-from sandrepro.io.run_files import HISTORY_UNITS
-from sandrepro.solver import explicit as ex
+from sandrepro.io import checkpoint as ckpt
+from sandrepro.io.run_files import HISTORY_UNITS, run_dataset
+from sandrepro.solver import integrator
+from sandrepro.solver.history import write_netcdf, write_vtu
+from sandrepro.solver.integrator import WheelStep
+from sandrepro.solver.state import State
+from sandrepro.solver.wheel_contact import W_FY, W_S, W_VY, W_X, W_Y, WheelParams
 from sandrepro.wheel_rail.failure import (
     RunFailure,
     RunInterrupted,
@@ -27,45 +34,27 @@ from sandrepro.wheel_rail.observables import energies, record, snapshot
 from sandrepro.wheel_rail.setup import (
     WheelRailSetup,
     config_hash,
-    grow_pairs,
     initial_wheel_state,
     simulation_options,
-)
-from sandrepro.wheel_rail.stepping import (
-    W_FY,
-    W_S,
-    W_VY,
-    W_X,
-    W_Y,
-    WheelParams,
-    finish_step,
-    run_chunk,
 )
 
 #: How many times the preload may be extended by its base time to settle.
 MAX_PRELOAD_EXTENSIONS = 5
 
 
-def advance(setup: WheelRailSetup, st: ex.State, ws: np.ndarray, n_steps: int,
+def advance(setup: WheelRailSetup, st: State, ws: np.ndarray, n_steps: int,
             travel_end: float) -> tuple[int, bool]:
-    """Advance up to ``n_steps`` steps; returns (steps done, travel reached)."""
+    """Advance up to ``n_steps`` steps of the integrator; returns (steps done, travel reached).
+
+    The wheel and contact go with the step (:data:`~sandrepro.solver.integrator.WheelStep`);
+    a pair list grown on the way replaces ``setup.cd``.
+    """
     sv = setup.solver
-    done = 0
-    while done < n_steps:
-        k, status = run_chunk(n_steps - done, sv.dt, sv.bulk, sv.coh, sv.pl, st.arrays(),
-                              st.acc, ws, setup.wp, setup.cd, travel_end)
-        done += k
-        if status == 1:
-            return done, True
-        if status < 0:
-            setup.cd = grow_pairs(setup.cd, -status)
-            again = finish_step(sv.dt, st.arrays(), st.acc, ws, setup.wp, setup.cd, sv.bulk.mass)
-            if again < 0:
-                raise RuntimeError("contact pair list keeps overflowing")
-            done += 1
-            if ws[W_S] >= travel_end:
-                return done, True
-    return done, False
+    wheel = WheelStep(ws, setup.wp, setup.cd, float(travel_end))
+    done, reached, wheel = integrator.advance(n_steps, sv.dt, sv.bulk, sv.bc, sv.coh, sv.pl,
+                                              st.arrays(), st.acc, wheel)
+    setup.cd = wheel.contact
+    return done, reached
 
 
 @dataclass
@@ -86,7 +75,7 @@ class RunResult:
     checkpoint: str | None = None
 
 
-def settle_preload(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
+def settle_preload(setup: WheelRailSetup, st: State, ws: np.ndarray) -> dict:
     """Run the preload phase; return the settled contact state.
 
     Returns ``F_y`` residual, Hertz-fitted half-width ``a`` (mm) and peak pressure
@@ -135,12 +124,13 @@ ROW_BYTES = 3000
 
 
 
-#: Solver state fields saved in a checkpoint (all arrays of :class:`explicit.State`).
+#: Solver state fields saved in a checkpoint (the arrays of
+#: :class:`~sandrepro.solver.state.State`).
 STATE_FIELDS = ("x", "v", "f", "history", "damage", "deleted", "dissipated", "reaction",
                 "plane_force", "plane_disp", "visc_state", "acc")
 
 
-def capture_state(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
+def capture_state(setup: WheelRailSetup, st: State, ws: np.ndarray) -> dict:
     """Copies of every mutable array of a run: solver state, wheel, wheel params, contact.
 
     Keys ``st.<field>``, ``st.scalars`` (``dt`` s, ``e_total0`` mJ), ``ws``, ``wp``
@@ -159,22 +149,20 @@ def capture_state(setup: WheelRailSetup, st: ex.State, ws: np.ndarray) -> dict:
     return out
 
 
-def restore_state(setup: WheelRailSetup, st: ex.State, ws: np.ndarray, saved: dict) -> None:
+def restore_state(setup: WheelRailSetup, st: State, ws: np.ndarray, saved: dict) -> None:
     """Put a :func:`capture_state` back: ``st`` and ``ws`` in place, ``setup.wp`` and ``setup.cd``.
 
     Raises ValueError when an array does not fit this model (shape or dtype): the
     checkpoint is from another model. The contact pair list may be longer than the
     current one (it grows during a run).
     """
-    from sandrepro.io.checkpoint import CheckpointError
-
     def take(key, like, any_length=False):
         if key not in saved:
-            raise CheckpointError(f"checkpoint has no {key!r} (another model or version)")
+            raise ckpt.CheckpointError(f"checkpoint has no {key!r} (another model or version)")
         arr = saved[key]
         if arr.dtype != like.dtype or arr.ndim != like.ndim or (
                 not any_length and arr.shape != like.shape):
-            raise CheckpointError(
+            raise ckpt.CheckpointError(
                 f"checkpoint array {key} is {arr.dtype}{list(arr.shape)}, this model needs "
                 f"{like.dtype}{list(like.shape)} (another model)")
         return np.array(arr, copy=True, order="C")
@@ -189,7 +177,8 @@ def restore_state(setup: WheelRailSetup, st: ex.State, ws: np.ndarray, saved: di
         if isinstance(val, np.ndarray):
             new[name] = take(f"cd.{name}", val, any_length=(name == "pair_seg"))
         elif float(saved.get(f"cdscalar.{name}", np.nan)) != float(val):
-            raise CheckpointError(f"checkpoint contact parameter {name} differs (another model)")
+            raise ckpt.CheckpointError(
+                f"checkpoint contact parameter {name} differs (another model)")
     setup.cd = setup.cd._replace(**new)
 
 
@@ -224,8 +213,6 @@ def _rss_bytes() -> float:
         with open("/proc/self/statm") as f:
             return float(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
     except (OSError, ValueError, IndexError):
-        import resource
-
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
 
 
@@ -299,9 +286,6 @@ def _write_failure_files(setup, st, ws, rows, snaps, info, failure: RunFailure,
     finite); its point and cell numbers are the ``node`` and ``triangle`` numbers the
     message gives. What cannot be written is named in ``failure.note``.
     """
-    from sandrepro.io.run_files import run_dataset
-    from sandrepro.solver.history import write_netcdf, write_vtu
-
     message = str(failure)
     vtu = Path(f"{stem}.failed.vtu")
     sv = setup.solver
@@ -334,7 +318,7 @@ def _replay_to_failure(setup, st, ws, saved, n_steps, travel, limits, orientatio
     return None
 
 
-def _run_info(setup: WheelRailSetup, st: ex.State, preload: dict, wall: float) -> dict:
+def _run_info(setup: WheelRailSetup, st: State, preload: dict, wall: float) -> dict:
     n_frag, _ = fragments(setup)
     sv = setup.solver
     return {
@@ -392,139 +376,173 @@ def run(setup: WheelRailSetup, travel: float | None = None, progress: bool = Tru
         the step named is the first that fails, found by replaying the chunk step by
         step (a failure in the preload is named at the end of the preload).
     """
-    from tqdm import tqdm
+    r = _Run(setup, travel, output_interval, snapshot_interval, checkpoint, failure_stem, log)
+    if r.ck_path is not None:
+        ckpt.remove_stale(r.ck_path)
+    if r.ck_path is not None and r.ck_path.exists():
+        r.resume()
+    else:
+        r.preload()
+    r.last_step, r.last_wall = r.st.step, _time.monotonic()
+    if r.ck_path is not None and r.resumed_from is None:
+        r.save_checkpoint()
+    r.roll(progress, stop_requested)
+    return r.result(attrs)
 
-    from sandrepro.io import checkpoint as ckpt
-    from sandrepro.io.run_files import run_dataset
 
-    t_start = _time.perf_counter()
-    sim = simulation_options(setup.config)
-    limits = robustness_options(setup.config)
-    travel = float(travel if travel is not None else setup.config["wheel"]["travel"])
-    out_mm = float(output_interval or sim["output_interval"])
-    snap_mm = float(snapshot_interval or sim["snapshot_interval"])
-    sv = setup.solver
-    model = sv.model
-    orientation = np.where(signed_areas(model.nodes, model.triangles) >= 0.0, 1.0, -1.0)
-    st = sv.initial_state()
-    ws = initial_wheel_state(setup)
-    say = log or (lambda text: None)
-    case_name = setup.case.name if setup.case else "no_particle"
-    ck_path = Path(checkpoint) if checkpoint is not None else None
-    expected = ckpt.fingerprint(
-        setup.config, case_name, travel=travel, output_interval=out_mm,
-        snapshot_interval=snap_mm, n_nodes=model.n_nodes, n_triangles=model.n_triangles,
-        n_cohesive=model.n_cohesive, dt=sv.dt, slip_factor=setup.wp.slip_factor)
-    every_steps = limits["checkpoint_interval_steps"]
-    every_s = 60.0 * float(limits["checkpoint_interval_minutes"])
-    wall_before = 0.0
-    resumed_from = None
-    n_written = 0
+class _Run:
+    """One run of :func:`run` in progress: state, history, checkpoint bookkeeping."""
 
-    def save_checkpoint():
-        nonlocal n_written, last_step, last_wall
-        arrays = capture_state(setup, st, ws)
-        hist, keys = _pack_history(rows, snaps)
+    def __init__(self, setup, travel, output_interval, snapshot_interval, checkpoint,
+                 failure_stem, log):
+        self.t_start = _time.perf_counter()
+        self.setup = setup
+        sim = simulation_options(setup.config)
+        self.limits = robustness_options(setup.config)
+        self.travel = float(travel if travel is not None else setup.config["wheel"]["travel"])
+        self.out_mm = float(output_interval or sim["output_interval"])
+        self.snap_mm = float(snapshot_interval or sim["snapshot_interval"])
+        sv = setup.solver
+        model = sv.model
+        self.orientation = np.where(signed_areas(model.nodes, model.triangles) >= 0.0, 1.0, -1.0)
+        self.st = sv.initial_state()
+        self.ws = initial_wheel_state(setup)
+        self.say = log or (lambda text: None)
+        self.case_name = setup.case.name if setup.case else "no_particle"
+        self.ck_path = Path(checkpoint) if checkpoint is not None else None
+        self.failure_stem = Path(failure_stem) if failure_stem is not None else None
+        self.expected = ckpt.fingerprint(
+            setup.config, self.case_name, travel=self.travel, output_interval=self.out_mm,
+            snapshot_interval=self.snap_mm, n_nodes=model.n_nodes,
+            n_triangles=model.n_triangles, n_cohesive=model.n_cohesive, dt=sv.dt,
+            slip_factor=setup.wp.slip_factor)
+        self.wall_before = 0.0
+        self.resumed_from = None
+        self.n_written = 0
+        self.rows: list[dict] = []
+        self.snaps: list[dict] = []
+        self.next_snap = self.snap_mm
+        self.preload_info: dict = {}
+        self.last_step, self.last_wall = 0, _time.monotonic()
+
+    def wall(self) -> float:
+        return self.wall_before + _time.perf_counter() - self.t_start
+
+    def save_checkpoint(self) -> None:
+        st, ws = self.st, self.ws
+        arrays = capture_state(self.setup, st, ws)
+        hist, keys = _pack_history(self.rows, self.snaps)
         arrays.update(hist)
-        header = dict(expected, step=st.step, time=st.time, travel_done=float(ws[W_S]),
-                      next_snap=next_snap, preload=preload, **keys,
-                      numba_threads=numba.get_num_threads(),
-                      wall_time_s=wall_before + _time.perf_counter() - t_start)
-        last_step, last_wall = st.step, _time.monotonic()
+        header = dict(self.expected, step=st.step, time=st.time, travel_done=float(ws[W_S]),
+                      next_snap=self.next_snap, preload=self.preload_info, **keys,
+                      numba_threads=numba.get_num_threads(), wall_time_s=self.wall())
+        self.last_step, self.last_wall = st.step, _time.monotonic()
         try:
-            ckpt.save(ck_path, arrays, header)
+            ckpt.save(self.ck_path, arrays, header)
         except OSError as exc:  # a full disk must not stop a run that can still finish
-            say(f"warning: checkpoint {ck_path} not written at step {st.step} ({exc})")
+            self.say(f"warning: checkpoint {self.ck_path} not written at step {st.step} ({exc})")
             return
-        n_written += 1
+        self.n_written += 1
 
-    if ck_path is not None:
-        ckpt.remove_stale(ck_path)
-    if ck_path is not None and ck_path.exists():
-        header, arrays = ckpt.load(ck_path)
-        ckpt.check(ck_path, header, expected)
-        restore_state(setup, st, ws, arrays)
-        rows, snaps = _unpack_history(arrays, header)
-        next_snap = float(header["next_snap"])
-        preload = header["preload"]
-        wall_before = float(header["wall_time_s"])
-        resumed_from = st.step
-        say(f"resuming from checkpoint {ck_path} at step {st.step} "
-            f"(travel {ws[W_S]:.4f} of {travel:g} mm)")
+    def resume(self) -> None:
+        """State, history and bookkeeping from the checkpoint file."""
+        header, arrays = ckpt.load(self.ck_path)
+        ckpt.check(self.ck_path, header, self.expected)
+        st, ws = self.st, self.ws
+        restore_state(self.setup, st, ws, arrays)
+        self.rows, self.snaps = _unpack_history(arrays, header)
+        self.next_snap = float(header["next_snap"])
+        self.preload_info = header["preload"]
+        self.wall_before = float(header["wall_time_s"])
+        self.resumed_from = st.step
+        self.say(f"resuming from checkpoint {self.ck_path} at step {st.step} "
+                 f"(travel {ws[W_S]:.4f} of {self.travel:g} mm)")
         threads = header.get("numba_threads")
         if threads != numba.get_num_threads():
-            say(f"warning: the checkpoint was written with {threads} numba threads, this run "
-                f"has {numba.get_num_threads()}: the history may differ in the last bits "
-                "from an uninterrupted run")
-    else:
-        rows: list[dict] = []
-        snaps: list[dict] = []
-        record(setup, st, ws, rows)
-        preload = settle_preload(setup, st, ws)
-        row = record(setup, st, ws, rows)
-        snaps.append(snapshot(setup, st, ws))
-        next_snap = snap_mm
-        failure = check_state(setup, st, ws, row, limits, orientation)
+            self.say(f"warning: the checkpoint was written with {threads} numba threads, this "
+                     f"run has {numba.get_num_threads()}: the history may differ in the last "
+                     "bits from an uninterrupted run")
+
+    def preload(self) -> None:
+        """Record the start, settle the preload, record and check its end."""
+        setup, st, ws = self.setup, self.st, self.ws
+        record(setup, st, ws, self.rows)
+        self.preload_info = settle_preload(setup, st, ws)
+        row = record(setup, st, ws, self.rows)
+        self.snaps.append(snapshot(setup, st, ws))
+        failure = check_state(setup, st, ws, row, self.limits, self.orientation)
         if failure is not None:
             failure.where += " (found at the end of the preload)"
-            if failure_stem is not None:
-                info = _run_info(setup, st, preload, _time.perf_counter() - t_start)
-                _write_failure_files(setup, st, ws, rows[:-1], snaps[:-1], info, failure,
-                                     Path(failure_stem))
+            if self.failure_stem is not None:
+                info = _run_info(setup, st, self.preload_info, _time.perf_counter() - self.t_start)
+                _write_failure_files(setup, st, ws, self.rows[:-1], self.snaps[:-1], info,
+                                     failure, self.failure_stem)
             raise failure
-    last_step, last_wall = st.step, _time.monotonic()
-    if ck_path is not None and resumed_from is None:
-        save_checkpoint()
-    steps_per_out = max(1, int(round(out_mm / (setup.wp.speed * sv.dt))))
-    bar = tqdm(total=travel, unit="mm", desc=case_name, initial=min(float(ws[W_S]), travel),
-               disable=not progress, bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} mm "
-               "[{elapsed}<{remaining}]")
-    done = False
-    while not done:
-        s0 = ws[W_S]
-        before = capture_state(setup, st, ws)
-        _, done = advance(setup, st, ws, steps_per_out, travel_end=travel)
-        row = record(setup, st, ws, rows)
-        bar.update(min(ws[W_S], travel) - min(s0, travel))
-        failure = check_state(setup, st, ws, row, limits, orientation)
-        if failure is not None:
-            bar.close()
-            rows.pop()
-            first = _replay_to_failure(setup, st, ws, before, steps_per_out, travel, limits,
-                                       orientation)
-            failure = first or failure
-            if failure_stem is not None:
-                record(setup, st, ws, rows)
-                info = _run_info(setup, st, preload,
-                                 wall_before + _time.perf_counter() - t_start)
-                _write_failure_files(setup, st, ws, rows, snaps, info, failure,
-                                     Path(failure_stem))
-            raise failure
-        if ws[W_S] >= next_snap - 1e-9 or done:
-            snaps.append(snapshot(setup, st, ws))
-            next_snap += snap_mm
-        if done:
-            break
-        if ck_path is not None and (
-                (every_steps and st.step - last_step >= every_steps)
-                or _time.monotonic() - last_wall >= every_s):
-            save_checkpoint()
-        if stop_requested is not None and stop_requested():
-            bar.close()
-            if ck_path is not None:
-                save_checkpoint()
-            raise RunInterrupted(st.step, str(ck_path) if ck_path is not None else None)
-    bar.close()
-    wall = wall_before + _time.perf_counter() - t_start
-    info = _run_info(setup, st, preload, wall)
-    info.update(attrs or {})
-    ds = run_dataset(rows, snaps, HISTORY_UNITS, info,
-                     setup.particle_triangles - setup.n_rail_nodes)
-    if failure_stem is not None:
-        for suffix in (".failed.vtu", ".failed.nc"):
-            Path(f"{failure_stem}{suffix}").unlink(missing_ok=True)
-    return RunResult(ds, preload, wall, st.step, resumed_from, n_written,
-                     str(ck_path) if ck_path is not None else None)
+
+    def roll(self, progress: bool, stop_requested) -> None:
+        """Roll or slide to the end of the travel, a history row every output interval."""
+        setup, st, ws, travel = self.setup, self.st, self.ws, self.travel
+        steps_per_out = max(1, int(round(self.out_mm / (setup.wp.speed * setup.solver.dt))))
+        bar = tqdm(total=travel, unit="mm", desc=self.case_name,
+                   initial=min(float(ws[W_S]), travel), disable=not progress,
+                   bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} mm [{elapsed}<{remaining}]")
+        done = False
+        while not done:
+            s0 = ws[W_S]
+            before = capture_state(setup, st, ws)
+            _, done = advance(setup, st, ws, steps_per_out, travel_end=travel)
+            row = record(setup, st, ws, self.rows)
+            bar.update(min(ws[W_S], travel) - min(s0, travel))
+            failure = check_state(setup, st, ws, row, self.limits, self.orientation)
+            if failure is not None:
+                bar.close()
+                self.fail(failure, before, steps_per_out)
+            if ws[W_S] >= self.next_snap - 1e-9 or done:
+                self.snaps.append(snapshot(setup, st, ws))
+                self.next_snap += self.snap_mm
+            if done:
+                break
+            if self.ck_path is not None and (
+                    (self.limits["checkpoint_interval_steps"]
+                     and st.step - self.last_step >= self.limits["checkpoint_interval_steps"])
+                    or _time.monotonic() - self.last_wall
+                    >= 60.0 * float(self.limits["checkpoint_interval_minutes"])):
+                self.save_checkpoint()
+            if stop_requested is not None and stop_requested():
+                bar.close()
+                if self.ck_path is not None:
+                    self.save_checkpoint()
+                raise RunInterrupted(st.step, str(self.ck_path) if self.ck_path is not None
+                                     else None)
+        bar.close()
+
+    def fail(self, failure: RunFailure, before: dict, n_steps: int):
+        """Replay the chunk from ``before`` to the first failing step; write the files; raise."""
+        setup, st, ws = self.setup, self.st, self.ws
+        self.rows.pop()
+        first = _replay_to_failure(setup, st, ws, before, n_steps, self.travel, self.limits,
+                                   self.orientation)
+        failure = first or failure
+        if self.failure_stem is not None:
+            record(setup, st, ws, self.rows)
+            info = _run_info(setup, st, self.preload_info, self.wall())
+            _write_failure_files(setup, st, ws, self.rows, self.snaps, info, failure,
+                                 self.failure_stem)
+        raise failure
+
+    def result(self, attrs: dict | None) -> RunResult:
+        """The run's dataset; stale failure files removed."""
+        setup, st = self.setup, self.st
+        wall = self.wall()
+        info = _run_info(setup, st, self.preload_info, wall)
+        info.update(attrs or {})
+        ds = run_dataset(self.rows, self.snaps, HISTORY_UNITS, info,
+                         setup.particle_triangles - setup.n_rail_nodes)
+        if self.failure_stem is not None:
+            for suffix in (".failed.vtu", ".failed.nc"):
+                Path(f"{self.failure_stem}{suffix}").unlink(missing_ok=True)
+        return RunResult(ds, self.preload_info, wall, st.step, self.resumed_from,
+                         self.n_written, str(self.ck_path) if self.ck_path is not None else None)
 
 
 def finish_checkpoint(result: RunResult) -> None:

@@ -16,8 +16,9 @@ from sandrepro import contact as ct
 from sandrepro.config import Case, get_case
 from sandrepro.geometry.case_layout import case_particle_mesh, rail_mesh
 from sandrepro.materials.traction_separation import params_array
-from sandrepro.solver import explicit as ex
-from sandrepro.wheel_rail.stepping import W_SIZE, W_Y, ContactData, WheelParams, refresh_surfaces
+from sandrepro.solver.model import Model
+from sandrepro.solver.solver import Solver
+from sandrepro.solver.wheel_contact import W_SIZE, W_Y, ContactData, WheelParams, refresh_surfaces
 
 #: Cohesive-law keys of the config, in the kernel's order.
 COHESIVE_KEYS = ("k_n", "k_s", "N_max", "S_max", "G_n", "G_s", "eta")
@@ -43,7 +44,7 @@ class WheelRailSetup:
     ----------
     config : the validated config (with the simulation block filled in).
     case : the :class:`~sandrepro.config.Case`, or None for a run without particle.
-    solver : :class:`sandrepro.solver.explicit.Solver` over rail (nodes first) and particle.
+    solver : :class:`sandrepro.solver.solver.Solver` over rail (nodes first) and particle.
     n_rail_nodes, n_rail_triangles : sizes of the rail part.
     particle_triangles : (m_p, 3) particle triangles in global node numbers.
     particle_cohesive : number of cohesive elements.
@@ -54,7 +55,7 @@ class WheelRailSetup:
 
     config: dict
     case: Case | None
-    solver: ex.Solver
+    solver: Solver
     n_rail_nodes: int
     n_rail_triangles: int
     particle_triangles: np.ndarray
@@ -105,39 +106,73 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
         case = get_case(config, case)
     operation = case.operation if case is not None else (operation or "braking")
     rail = rail_mesh(config)
-    mat_r = config["materials"]["rail"]
-    mat_p = config["materials"]["particle"]
-    nr, mr = rail.n_nodes, rail.n_triangles
-    if case is not None:
-        pm = case_particle_mesh(config, case)
-        nodes = np.vstack([rail.nodes, pm.nodes])
-        tri = np.vstack([rail.triangles, pm.triangles + nr])
-        coh = pm.cohesive + nr
-        coh_tri = pm.cohesive_triangles + mr
-        mat_id = np.concatenate([np.zeros(mr, np.int64), np.ones(pm.n_triangles, np.int64)])
-    else:
-        pm = None
-        nodes, tri = rail.nodes.copy(), rail.triangles.copy()
-        coh = np.zeros((0, 4), np.int64)
-        coh_tri = np.zeros((0, 2), np.int64)
-        mat_id = np.zeros(mr, np.int64)
+    pm = case_particle_mesh(config, case) if case is not None else None
+    nodes, tri, coh, coh_tri, mat_id = _assemble(rail, pm)
     n = nodes.shape[0]
+    nr, mr = rail.n_nodes, rail.n_triangles
     fixed = np.zeros((n, 2), bool)
     fixed[rail.bottom_nodes] = True
-
-    # contact coefficients: k_i = factor E_i / h_ref * l_i
-    factor = float(sim["penalty_factor"])
-    h_ref = float(config["mesh"]["element_size"])
-    # one pressure penalty for every node, from the softer material: a node-segment
-    # pair acts with the slave's stiffness on the master's nodes, so a stiffer rail
-    # node would overload the light particle nodes
-    e_contact = min(mat_r["E"], mat_p["E"]) if pm is not None else mat_r["E"]
-    coef = np.full(n, factor * e_contact / h_ref)
+    coef, l_max, k_max = _contact_springs(config, sim, rail, pm, nodes)
+    mat_r = config["materials"]["rail"]
+    mat_p = config["materials"]["particle"]
     rho = np.array([mat_r["density"], mat_p["density"]])
     target = sim.get("mass_scaling_dt")
     safety = float(sim["safety"])
     base_mass = np.zeros(n)
     np.add.at(base_mass, tri.ravel(), np.repeat(_areas(nodes, tri) * rho[mat_id] / 3.0, 3))
+    material_rows, mat_id = _contact_mass_scaling(
+        np.array([[mat_r["E"], mat_r["nu"], rho[0]], [mat_p["E"], mat_p["nu"], rho[1]]]),
+        mat_id, tri, base_mass, k_max, target, safety)
+    cp = config["cohesive"]
+    model = Model(
+        nodes, tri, material_rows, material_id=mat_id, cohesive=coh,
+        cohesive_params=params_array(1.0, **{k: cp[k] for k in COHESIVE_KEYS}),
+        cohesive_triangles=coh_tri, fixed=fixed,
+        bulk_viscosity=tuple(sim["bulk_viscosity"]),
+    )
+    zeta = float(sim["contact_damping"])
+    solver, dt_contact = _solver(model, k_max, zeta, safety, target)
+    m0 = float(base_mass.sum())
+    added = 100.0 * (float(solver.mass.sum()) - m0) / m0
+    cd = _contact_data(config, sim, rail, pm, nodes, coh, solver, coef, l_max, zeta)
+    return WheelRailSetup(
+        config, case, solver, nr, mr,
+        pm.triangles + nr if pm is not None else np.zeros((0, 3), np.int64),
+        int(coh.shape[0]), _wheel_params(config, sim, operation), cd,
+        rail.top_nodes.astype(np.int64), added, dt_contact,
+    )
+
+
+def _assemble(rail, pm):
+    """Rail nodes first, then the particle's.
+
+    Returns nodes, triangles, cohesive elements, their triangles and material ids.
+    """
+    nr, mr = rail.n_nodes, rail.n_triangles
+    if pm is None:
+        return (rail.nodes.copy(), rail.triangles.copy(), np.zeros((0, 4), np.int64),
+                np.zeros((0, 2), np.int64), np.zeros(mr, np.int64))
+    nodes = np.vstack([rail.nodes, pm.nodes])
+    tri = np.vstack([rail.triangles, pm.triangles + nr])
+    mat_id = np.concatenate([np.zeros(mr, np.int64), np.ones(pm.n_triangles, np.int64)])
+    return nodes, tri, pm.cohesive + nr, pm.cohesive_triangles + mr, mat_id
+
+
+def _contact_springs(config, sim, rail, pm, nodes):
+    """Pressure penalty per node (N/mm^3), largest tributary length (mm), stiffest spring (N/mm).
+
+    ``k_i = factor E / h_ref * l_i``: one pressure penalty for every node, from the
+    softer material (a node-segment pair acts with the slave's stiffness on the
+    master's nodes, so a stiffer rail node would overload the light particle nodes).
+    """
+    n = nodes.shape[0]
+    nr = rail.n_nodes
+    factor = float(sim["penalty_factor"])
+    h_ref = float(config["mesh"]["element_size"])
+    mat_r = config["materials"]["rail"]
+    mat_p = config["materials"]["particle"]
+    e_contact = min(mat_r["E"], mat_p["E"]) if pm is not None else mat_r["E"]
+    coef = np.full(n, factor * e_contact / h_ref)
     # stiffest contact spring a node can get: rail top nodes their top-edge share,
     # particle nodes (each owned by one triangle) half of their two edges
     l_max = np.zeros(n)
@@ -150,29 +185,30 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     # a rail top node is the master of every fragment node copy piled on it, each with
     # the particle-on-rail penalty (the wheel's): size it for RAIL_CONTACT_MULTIPLICITY
     k_max[rail.top_nodes] *= RAIL_CONTACT_MULTIPLICITY / CONTACT_MULTIPLICITY
-    material_rows, mat_id = _contact_mass_scaling(
-        np.array([[mat_r["E"], mat_r["nu"], rho[0]], [mat_p["E"], mat_p["nu"], rho[1]]]),
-        mat_id, tri, base_mass, k_max, target, safety)
-    materials = material_rows
-    cp = config["cohesive"]
-    model = ex.Model(
-        nodes, tri, materials, material_id=mat_id, cohesive=coh,
-        cohesive_params=params_array(1.0, **{k: cp[k] for k in COHESIVE_KEYS}),
-        cohesive_triangles=coh_tri, fixed=fixed,
-        bulk_viscosity=tuple(sim["bulk_viscosity"]),
-    )
-    probe = ex.Solver(model, safety=safety, mass_scaling_dt=target)
+    return coef, l_max, k_max
+
+
+def _solver(model: Model, k_max, zeta: float, safety: float, target) -> tuple[Solver, float]:
+    """The solver at the increment the bulk and the contact springs allow, and the latter (s).
+
+    A damped spring (ratio ``zeta``) is stable for ``dt <= (2 / omega) (sqrt(1 + zeta^2)
+    - zeta)``. The wheel-rail runs keep the unfused update (``fuse_owned=False``).
+    """
+    probe = Solver(model, safety=safety, mass_scaling_dt=target, fuse_owned=False)
     mass = probe.mass
     sel = np.flatnonzero(k_max > 0)
     dt_contact = float(np.min(2.0 * np.sqrt(mass[sel] / k_max[sel]))) if sel.size else np.inf
-    # a damped spring is stable for dt <= (2 / omega) (sqrt(1 + zeta^2) - zeta)
-    zeta = float(sim["contact_damping"])
     dt_contact *= math.sqrt(1.0 + zeta * zeta) - zeta
     dt = safety / math.sqrt(probe.dt_stable ** -2 + dt_contact ** -2)
-    solver = ex.Solver(model, safety=safety, dt=dt, mass_scaling_dt=target)
-    m0 = float(base_mass.sum())
-    added = 100.0 * (float(solver.mass.sum()) - m0) / m0
+    solver = Solver(model, safety=safety, dt=dt, mass_scaling_dt=target, fuse_owned=False)
+    return solver, dt_contact
 
+
+def _contact_data(config, sim, rail, pm, nodes, coh, solver, coef, l_max, zeta) -> tuple:
+    """The :data:`ContactData` of the run: segments, classes, penalties, pair work arrays."""
+    nr = rail.n_nodes
+    n = nodes.shape[0]
+    h_ref = float(config["mesh"]["element_size"])
     # contact data
     parts = [ct.rail_segments(rail.top_edges, 0)]
     inv_coh = np.empty(coh.shape[0], np.int64)
@@ -215,18 +251,18 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
         zeta,
     )
     refresh_surfaces(nodes, coh_conn, np.zeros(coh.shape[0], np.bool_), cd)
+    return cd
+
+
+def _wheel_params(config: dict, sim: dict, operation: str) -> tuple:
+    """:data:`WheelParams` from the config; ``slip_factor`` 0 in braking."""
     w = config["wheel"]
     ref = w.get("slip_reference_travel", 110.0)
     slip_factor = w["slip_rotation"] * w["radius"] / ref if operation == "traction" else 0.0
-    wp = WheelParams(
+    return WheelParams(
         float(w["radius"]), float(sim["wheel_mass"]), float(w["load"]),
         float(sim["load_ramp_time"]), float(sim["preload_time"]), float(sim["accel_time"]),
         float(sim["wheel_speed"]), float(slip_factor), float(sim["preload_damping"]),
-    )
-    return WheelRailSetup(
-        config, case, solver, nr, mr,
-        pm.triangles + nr if pm is not None else np.zeros((0, 3), np.int64),
-        int(coh.shape[0]), wp, cd, rail.top_nodes.astype(np.int64), added, dt_contact,
     )
 
 
@@ -263,11 +299,6 @@ def _areas(nodes, tri):
     e1 = p[:, 1] - p[:, 0]
     e2 = p[:, 2] - p[:, 0]
     return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-
-
-def grow_pairs(cd: tuple, n_needed: int) -> tuple:
-    """A ContactData with a longer pair list."""
-    return cd._replace(pair_seg=np.zeros(int(1.5 * n_needed) + 16, np.int64))
 
 
 def initial_wheel_state(setup: WheelRailSetup) -> np.ndarray:

@@ -1,4 +1,13 @@
-"""Wheel-rail step kernels: the rigid wheel's motion, contact forces and surface updates (numba).
+"""The rigid wheel and the contact of the deformable bodies, as steps of the integrator (numba).
+
+The integrator (:mod:`sandrepro.solver.integrator`) calls, in each step that has a
+wheel: :func:`move_wheel` (the wheel's leapfrog: vertical motion under contact force,
+load and preload damping; travel and rotation prescribed), :func:`open_new_surfaces`
+(after cohesive deletions: the exposed faces, glue groups and penalties) and
+:func:`contact_step` (node-to-segment and wheel contact forces, preload damping of the
+nodes, the wheel's work). The wheel state ``ws`` is one float64 array (layout
+``W_*``, names :data:`WS_NAMES`); :data:`WheelParams` and :data:`ContactData` are the
+wheel's parameters and the contact arrays.
 
 Units: mm, N, MPa, t, s; energy mJ.
 """
@@ -12,7 +21,8 @@ import numba
 import numpy as np
 
 from sandrepro import contact as ct
-from sandrepro.solver import explicit as ex
+from sandrepro.solver.amplitude import smooth_step
+from sandrepro.solver.state import ACC_TIME
 
 # Wheel state ``ws`` (float64 array) layout.
 W_X, W_Y, W_VY, W_THETA, W_FX, W_FY, W_MZ, W_S, W_OMEGA, W_VX = range(10)
@@ -55,7 +65,7 @@ def wheel_kinematics(t, wp):
     """Travel s (mm), speed v_x (mm/s), rotation (rad), angular speed (rad/s) at time t (s)."""
     if t <= wp.preload_time:
         return 0.0, 0.0, 0.0, 0.0
-    amp, _, d = ex.smooth_step(t - wp.preload_time, wp.accel_time)
+    amp, _, d = smooth_step(t - wp.preload_time, wp.accel_time)
     s = wp.speed * d
     vx = wp.speed * amp
     return s, vx, -wp.slip_factor * s / wp.radius, -wp.slip_factor * vx / wp.radius
@@ -147,11 +157,11 @@ def hand_over_compression(x, coh_conn, deleted, coh_alive, dissipated, k_n, thic
 
 
 @numba.njit(cache=True)
-def finish_step(dt, st, acc, ws, wp, cd, mass):
-    """Contact forces, preload damping and the wheel's work of the pending step.
+def contact_step(dt, st, acc, ws, wp, cd, mass):
+    """Contact forces, preload damping and the wheel's work of the step in progress.
 
     Returns 0, or ``-n_needed`` when the pair list overflowed (nothing changed:
-    grow ``pair_seg`` and call again).
+    grow ``pair_seg`` with :func:`grow_pairs` and call again).
     """
     wf = np.zeros(3)
     centre = np.array([ws[W_X], ws[W_Y]])
@@ -171,7 +181,7 @@ def finish_step(dt, st, acc, ws, wp, cd, mass):
     pen_w, n_w, e_pw, e_sw, d_w = ct.wheel_contact_forces(
         st.x, st.v, cd.wheel_nodes, centre, wp.radius, wvel, ws[W_OMEGA], cd.k_node,
         cd.kt_node, cd.mu_node, cd.slip_wheel, dt, st.f, wf, mass, cd.contact_damping)
-    if acc[ex.ACC_TIME] <= wp.preload_time:
+    if acc[ACC_TIME] <= wp.preload_time:
         c = wp.damping
         e = 0.0
         for i in range(st.f.shape[0]):
@@ -201,19 +211,19 @@ def finish_step(dt, st, acc, ws, wp, cd, mass):
     if rebuilt:
         ws[W_REBUILDS] += 1.0
     ws[W_PENDING] = 0.0
-    acc[ex.ACC_STEP] += 1.0
     return 0
 
 
 @numba.njit(cache=True)
-def start_step(dt, bulk, coh, pl, st, acc, ws, wp, cd):
-    """Kick-drift nodes and wheel, bulk and cohesive forces; contact is left pending."""
-    t0 = acc[ex.ACC_TIME]
-    t1 = t0 + dt
-    lam0, _, _ = ex.smooth_step(t0, wp.load_ramp_time)
-    lam1, _, _ = ex.smooth_step(t1, wp.load_ramp_time)
-    # nodes: kick and drift with the total force at x^n; f zeroed
-    ex._kick_drift(st.x, st.v, st.f, bulk.inv_mass, dt)
+def move_wheel(dt, t0, t1, ws, wp):
+    """The wheel's step from ``t0`` to ``t1`` (s): leapfrog in y, travel and rotation prescribed.
+
+    The vertical motion takes the contact force of the last step, the ramped load and
+    (during the preload) the wheel's damping; what the agents driving the wheel do in
+    this step is kept in the ``W_P_*`` slots for :func:`contact_step`.
+    """
+    lam0, _, _ = smooth_step(t0, wp.load_ramp_time)
+    lam1, _, _ = smooth_step(t1, wp.load_ramp_time)
     # wheel y: leapfrog under contact force, load and (preload) damping
     fy = ws[W_FY] - lam0 * wp.load
     if t0 < wp.preload_time:
@@ -236,11 +246,18 @@ def start_step(dt, bulk, coh, pl, st, acc, ws, wp, cd):
     ws[W_THETA] = th1
     ws[W_OMEGA] = om1
     ws[W_VX] = vx1
-    acc[ex.ACC_TIME] = t1
-    n_del0 = acc[ex.ACC_N_DELETED]
-    acc[ex.ACC_E_VISC] += ex._forces(bulk, coh, pl, st, acc, dt)
+
+
+@numba.njit(cache=True)
+def open_new_surfaces(coh, st, ws, cd, deleted_now):
+    """After the cohesive forces of a step: faces of the elements deleted now (if any).
+
+    Their compression is handed over to the contact (:func:`hand_over_compression`),
+    the surfaces refreshed (:func:`refresh_surfaces`) and the pair list marked for a
+    rebuild; the step is marked pending until :func:`contact_step` ends it.
+    """
     ws[W_P_REBUILD] = 0.0
-    if acc[ex.ACC_N_DELETED] != n_del0:
+    if deleted_now:
         k_n = coh.params[0, 0]
         thick = coh.params[0, 7]
         hand_over_compression(st.x, coh.conn, st.deleted, cd.coh_alive, st.dissipated, k_n, thick)
@@ -249,21 +266,9 @@ def start_step(dt, bulk, coh, pl, st, acc, ws, wp, cd):
     ws[W_PENDING] = 1.0
 
 
-@numba.njit(cache=True)
-def run_chunk(n_steps, dt, bulk, coh, pl, st, acc, ws, wp, cd, travel_end):
-    """Advance up to ``n_steps`` steps (stopping once the travel reaches ``travel_end``).
-
-    Returns ``(steps_done, status)``; status ``-n`` means the contact pair list
-    overflowed mid-step (grow it, call :func:`finish_step`, then go on).
-    """
-    for k in range(n_steps):
-        start_step(dt, bulk, coh, pl, st, acc, ws, wp, cd)
-        status = finish_step(dt, st, acc, ws, wp, cd, bulk.mass)
-        if status < 0:
-            return k, status
-        if ws[W_S] >= travel_end:
-            return k + 1, 1
-    return n_steps, 0
+def grow_pairs(cd: tuple, n_needed: int) -> tuple:
+    """A ContactData with a pair list long enough for ``n_needed`` pairs (and half again)."""
+    return cd._replace(pair_seg=np.zeros(int(1.5 * n_needed) + 16, np.int64))
 
 
 #: Names of the wheel-state slots (failure messages).

@@ -1,0 +1,454 @@
+r"""The one explicit integrator: central differences (leapfrog) with lumped mass, compiled.
+
+Units: mm, N, MPa, t, s; energy mJ (N mm).
+
+Every run steps through :func:`run_steps`: :meth:`Solver.run <sandrepro.solver.solver.Solver.run>`
+and :meth:`~sandrepro.solver.solver.Solver.advance` (verification cases, ``sandrepro bench
+solver``), the wheel-rail runs (:func:`sandrepro.wheel_rail.advance`, ``sandrepro bench
+case``) and ``verify sliding-friction``. One call advances any number of steps with no
+Python per step; :func:`advance` is its Python driver (it grows the contact pair list
+when it overflows).
+
+One step ``n -> n+1``
+---------------------
+:func:`step_to_contact`, then the contact (:func:`sandrepro.solver.wheel_contact.contact_step`,
+only with a wheel), then :func:`complete_step`:
+
+1. prescribed dofs get the mid-step velocity of their ramped velocity;
+2. the platens move (first half of their trapezoidal work);
+3. :func:`update_and_forces`: kick and drift of every dof fused with the bulk forces of
+   the triangles that own their nodes (``bulk.n_owned`` of them), then the kick and
+   drift of the other nodes and the forces of the shared-node triangles by colour,
+   then the cohesive forces (by colour) and the platen contact;
+4. with a wheel (:data:`WheelStep`): the wheel moves, the faces of the cohesive
+   elements deleted in this step open, then the node-to-segment and wheel contact
+   forces and the preload damping are added;
+5. loads, reactions of the prescribed dofs and the external work.
+
+The contact of step 4 can overflow its pair list: :func:`run_steps` then returns with
+the step pending (its start time and the platens' first half-work kept in ``acc``);
+grow the list and call :func:`finish_pending_step`. Without a wheel (``wheel=None``)
+numba compiles the loop without step 4.
+
+All force kernels add *forces on the nodes* into one array ``st.f`` (the convention of
+:mod:`sandrepro.elements` and :mod:`sandrepro.contact`), so ``M a = f + f_ext``. A new
+kind of contact is one more call next to the wheel's, with its arrays in a namedtuple.
+
+The nodal forces are summed in a fixed order: bulk (owned triangles, then the colours),
+cohesive, platens, segment contact, wheel contact, damping, loads. A model prepared with
+``fuse_owned=False`` (:class:`~sandrepro.solver.solver.Solver`) has ``n_owned = 0``,
+every node among the "other" nodes and the owned triangles as the first colour: the
+same sums in the same order without the fused pass (the wheel-rail runs use it, so their
+histories stay those of the unfused loop they were computed with).
+
+Time integration (leapfrog form of central differences)
+-------------------------------------------------------
+::
+
+    v^{n+1/2} = v^{n-1/2} + dt (f^n + f_ext^n) / m     (1/m = 0 on constrained dofs)
+    x^{n+1}   = x^n + dt v^{n+1/2}
+    f^{n+1}   = f(x^{n+1}, v^{n+1/2})                  (bulk viscosity uses v^{n+1/2})
+
+The state holds ``x^n``, ``v^{n-1/2}`` and the total force ``f^n``; the whole-step
+velocity is ``v^n = (v^{n-1/2} + v^{n+1/2}) / 2``. Fixed dofs have ``1/m = 0`` and
+start at rest, so they never move. A prescribed dof gets the mid-step velocity
+``v_p (D(t^{n+1}) - D(t^n)) / dt`` (``D`` the integral of the smooth-step amplitude,
+started at ``ramp_start``), so its displacement is exactly ``v_p D(t)``; its reaction
+is ``r^n = m (v^{n+1/2} - v^{n-1/2}) / dt - f^n``.
+
+Energies
+--------
+``strain``, ``cohesive`` (recoverable) and ``contact`` (platen penalty) are state
+functions stored in ``acc`` every step; ``viscous`` accumulates the trapezoidal work of
+the viscous forces; ``external_work += (F^n + F^{n+1}) . dx / 2`` over loaded dofs,
+prescribed dofs (reactions) and platens. The kinetic energies and the balance are
+:meth:`Solver.energies <sandrepro.solver.solver.Solver.energies>`; the wheel's energies
+are in its state ``ws``. See docs/solver.md.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numba
+from numba import prange
+
+from sandrepro.elements import triangle as bk
+from sandrepro.elements.cohesive import cohesive_forces
+from sandrepro.elements.triangle import FASTMATH
+from sandrepro.solver.amplitude import smooth_step
+from sandrepro.solver.state import (
+    ACC_E_COH,
+    ACC_E_CONTACT,
+    ACC_E_STRAIN,
+    ACC_E_VISC,
+    ACC_N_DELETED,
+    ACC_PLATEN_WORK,
+    ACC_STEP,
+    ACC_STEP_START,
+    ACC_TIME,
+    ACC_W_EXT,
+)
+from sandrepro.solver.wheel_contact import (
+    W_S,
+    contact_step,
+    grow_pairs,
+    move_wheel,
+    open_new_surfaces,
+)
+
+# Flat-array bundles passed to the numba functions (numba supports namedtuples).
+Bulk = namedtuple(
+    "Bulk",
+    "triangles grad vol material_id lame visc colour_ptr shared_ptr n_owned other_nodes "
+    "inv_mass mass",
+)
+Boundary = namedtuple(
+    "Boundary",
+    "pres_dofs pres_vel load_dofs load_val ramp_time ramp_start load_ramp_time",
+)
+Cohesive = namedtuple("Cohesive", "conn params chunk_ptr colour_chunk_ptr chunk_set")
+Planes = namedtuple("Planes", "point normal velocity stiffness node_ptr nodes")
+#: The rigid wheel and the contact of one run: wheel state ``ws`` (float64,
+#: :mod:`~sandrepro.solver.wheel_contact` layout), :data:`WheelParams`,
+#: :data:`ContactData`, and the travel (mm) after which :func:`run_steps` stops.
+WheelStep = namedtuple("WheelStep", "state params contact travel_end")
+
+#: :func:`run_steps` status: all steps done; the wheel reached ``travel_end``.
+DONE = 0
+TRAVEL_REACHED = 1
+
+
+# ----------------------------------------------------------------------------
+# Force pieces
+# ----------------------------------------------------------------------------
+
+
+@numba.njit(cache=True, parallel=True, fastmath=FASTMATH)
+def kick_drift_nodes(x, v, f, inv_mass, dt, nodes):
+    """``v += dt f / m; x += dt v; f = 0`` for ``nodes`` (those owned by no triangle).
+
+    ``1/m = 0`` on fixed and prescribed dofs, so their velocity is unchanged here.
+    numpy equivalent: ``v[nodes] += dt * f[nodes] * inv_mass[nodes];
+    x[nodes] += dt * v[nodes]; f[nodes] = 0``.
+    """
+    for q in prange(nodes.shape[0]):
+        i = nodes[q]
+        vx = v[i, 0] + dt * f[i, 0] * inv_mass[i, 0]
+        vy = v[i, 1] + dt * f[i, 1] * inv_mass[i, 1]
+        v[i, 0] = vx
+        v[i, 1] = vy
+        x[i, 0] += dt * vx
+        x[i, 1] += dt * vy
+        f[i, 0] = 0.0
+        f[i, 1] = 0.0
+
+
+@numba.njit(cache=True, parallel=True)
+def cohesive_by_colour(x, coh, st):
+    """Cohesive forces by colour; chunks of one colour share no node (race-free).
+
+    Returns the recoverable energy (mJ) and the number of elements deleted now.
+    """
+    energy = 0.0
+    newly = 0
+    cp = coh.chunk_ptr
+    ccp = coh.colour_chunk_ptr
+    conn = coh.conn
+    params = coh.params
+    chunk_set = coh.chunk_set
+    f = st.f
+    deleted = st.deleted
+    history = st.history
+    damage = st.damage
+    dissipated = st.dissipated
+    for col in range(ccp.shape[0] - 1):
+        for ch in prange(ccp[col], ccp[col + 1]):
+            s = cp[ch]
+            e = cp[ch + 1]
+            en, nd = cohesive_forces(x, conn[s:e], deleted[s:e], history[s:e], damage[s:e],
+                                     params[chunk_set[ch]], f, dissipated[s:e])
+            energy += en
+            newly += nd
+    return energy, newly
+
+
+@numba.njit(cache=True)
+def plane_contact(x, pl, st):
+    """Frictionless penalty of rigid flat platens against their candidate nodes.
+
+    A node ``i`` of platen ``p`` has the gap ``g = (x_i - c_p) . n_p`` (``c_p`` the
+    platen's current point, ``n_p`` its unit normal pointing into the body);
+    ``g < 0`` gives the force ``-k_p g n_p`` on the node and the energy
+    ``k_p g^2 / 2``. Writes the force each platen puts on the body into
+    ``st.plane_force``; returns the penalty energy (mJ).
+    """
+    energy = 0.0
+    f = st.f
+    for p in range(pl.stiffness.shape[0]):
+        cx = pl.point[p, 0] + st.plane_disp[p, 0]
+        cy = pl.point[p, 1] + st.plane_disp[p, 1]
+        nx = pl.normal[p, 0]
+        ny = pl.normal[p, 1]
+        k = pl.stiffness[p]
+        fx = 0.0
+        fy = 0.0
+        for q in range(pl.node_ptr[p], pl.node_ptr[p + 1]):
+            i = pl.nodes[q]
+            g = (x[i, 0] - cx) * nx + (x[i, 1] - cy) * ny
+            if g < 0.0:
+                fn = -k * g
+                f[i, 0] += fn * nx
+                f[i, 1] += fn * ny
+                fx += fn * nx
+                fy += fn * ny
+                energy += 0.5 * k * g * g
+        st.plane_force[p, 0] = fx
+        st.plane_force[p, 1] = fy
+    return energy
+
+
+@numba.njit(cache=True)
+def cohesive_and_platen_forces(coh, pl, st, acc, e_strain, visc_work):
+    """Cohesive and platen forces (added to ``st.f``); energies into ``acc``.
+
+    Returns ``visc_work`` (the bulk's viscous work of the step, mJ) unchanged.
+    """
+    e_coh, newly = cohesive_by_colour(st.x, coh, st)
+    e_contact = plane_contact(st.x, pl, st)
+    acc[ACC_E_STRAIN] = e_strain
+    acc[ACC_E_COH] = e_coh
+    acc[ACC_E_CONTACT] = e_contact
+    acc[ACC_N_DELETED] += newly
+    return visc_work
+
+
+@numba.njit(cache=True)
+def evaluate_forces(bulk, coh, pl, st, acc, dt):
+    """Bulk, cohesive and platen forces at the current ``st.x`` (``st.v`` for the viscosity).
+
+    ``st.f`` must be zero on entry; ``dt`` is the increment since the previous call
+    (0 for the first). Stores the state-function energies in ``acc`` and returns
+    the trapezoidal viscous work (mJ).
+    """
+    e_strain, _, visc_work = bk.internal_forces(st.x, st.v, bulk.triangles, bulk.grad,
+                                                bulk.vol, bulk.material_id, bulk.lame,
+                                                bulk.visc, bulk.colour_ptr, st.f,
+                                                st.visc_state, dt)
+    return cohesive_and_platen_forces(coh, pl, st, acc, e_strain, visc_work)
+
+
+@numba.njit(cache=True)
+def update_and_forces(bulk, coh, pl, st, acc, dt):
+    """Kick-drift of every dof and the bulk, cohesive and platen forces at the new positions.
+
+    Owned triangles: fused update + forces
+    (:func:`sandrepro.elements.triangle.owned_update_and_forces`); the other nodes:
+    :func:`kick_drift_nodes`, then the shared-node triangles by colour. Prescribed
+    velocities must be set in ``st.v`` beforehand. Returns the viscous work of the
+    step (mJ).
+    """
+    x = st.x
+    v = st.v
+    f = st.f
+    e1, _, w1 = bk.owned_update_and_forces(x, v, f, bulk.inv_mass, dt, bulk.triangles,
+                                           bulk.grad, bulk.vol, bulk.material_id, bulk.lame,
+                                           bulk.visc, bulk.n_owned, st.visc_state)
+    kick_drift_nodes(x, v, f, bulk.inv_mass, dt, bulk.other_nodes)
+    e2, _, w2 = bk.internal_forces(x, v, bulk.triangles, bulk.grad, bulk.vol,
+                                   bulk.material_id, bulk.lame, bulk.visc, bulk.shared_ptr,
+                                   f, st.visc_state, dt)
+    return cohesive_and_platen_forces(coh, pl, st, acc, e1 + e2, w1 + w2)
+
+
+# ----------------------------------------------------------------------------
+# The step
+# ----------------------------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def step_to_contact(dt, bulk, bc, coh, pl, st, acc, wheel):
+    """Steps 1-4 of the module docstring up to the contact forces (of step ``n -> n+1``).
+
+    On entry ``st.v`` is ``v^{n-1/2}`` and ``st.f`` the total force at ``x^n`` (loads
+    included). Keeps ``t^n`` and the platens' first half-work in ``acc`` for
+    :func:`complete_step`.
+    """
+    v = st.v
+    t0 = acc[ACC_TIME]
+    t1 = t0 + dt
+    _, _, int0 = smooth_step(t0 - bc.ramp_start, bc.ramp_time)
+    _, _, int1 = smooth_step(t1 - bc.ramp_start, bc.ramp_time)
+    dint = int1 - int0
+    # 1. prescribed dofs (1/m = 0): the mid-step velocity that gives the exact
+    #    displacement increment of the ramped velocity, set before the drift
+    pd = bc.pres_dofs
+    for q in range(pd.shape[0]):
+        v[pd[q] // 2, pd[q] % 2] = bc.pres_vel[q] * dint / dt
+    # 2. platens move; first half of their trapezoidal work
+    work = 0.0
+    for p in range(pl.stiffness.shape[0]):
+        dx = pl.velocity[p, 0] * dint
+        dy = pl.velocity[p, 1] * dint
+        st.plane_disp[p, 0] += dx
+        st.plane_disp[p, 1] += dy
+        work += 0.5 * (st.plane_force[p, 0] * dx + st.plane_force[p, 1] * dy)
+    acc[ACC_TIME] = t1
+    acc[ACC_STEP_START] = t0
+    acc[ACC_PLATEN_WORK] = work
+    # 3. kick and drift of every dof, forces at x^{n+1} (viscosity with v^{n+1/2})
+    n_deleted = acc[ACC_N_DELETED]
+    acc[ACC_E_VISC] += update_and_forces(bulk, coh, pl, st, acc, dt)
+    # 4. the wheel moves; faces of the cohesive elements deleted now open
+    if wheel is not None:
+        move_wheel(dt, t0, t1, wheel.state, wheel.params)
+        open_new_surfaces(coh, st, wheel.state, wheel.contact, acc[ACC_N_DELETED] != n_deleted)
+
+
+@numba.njit(cache=True)
+def complete_step(dt, bulk, bc, pl, st, acc):
+    """Step 5 of the module docstring: loads, reactions, external work; the step count.
+
+    On exit ``st.v = v^{n+1/2}`` and ``st.f`` is the total force at ``x^{n+1}``.
+    """
+    v = st.v
+    f = st.f
+    t0 = acc[ACC_STEP_START]
+    t1 = t0 + dt
+    _, _, int0 = smooth_step(t0 - bc.ramp_start, bc.ramp_time)
+    _, _, int1 = smooth_step(t1 - bc.ramp_start, bc.ramp_time)
+    _, _, int2 = smooth_step(t1 + dt - bc.ramp_start, bc.ramp_time)
+    lamp0, _, _ = smooth_step(t0, bc.load_ramp_time)
+    lamp1, _, _ = smooth_step(t1, bc.load_ramp_time)
+    dint = int1 - int0
+    work = acc[ACC_PLATEN_WORK]
+    # external work (trapezoidal) over dx = dt v^{n+1/2}
+    for p in range(pl.stiffness.shape[0]):
+        work += 0.5 * (st.plane_force[p, 0] * pl.velocity[p, 0]
+                       + st.plane_force[p, 1] * pl.velocity[p, 1]) * dint
+    ld = bc.load_dofs
+    for q in range(ld.shape[0]):
+        i = ld[q] // 2
+        c = ld[q] % 2
+        work += 0.5 * (lamp0 + lamp1) * bc.load_val[q] * dt * v[i, c]
+        f[i, c] += lamp1 * bc.load_val[q]
+    pd = bc.pres_dofs
+    for q in range(pd.shape[0]):
+        i = pd[q] // 2
+        c = pd[q] % 2
+        # reaction consistent with the discrete update: m (v^{n+3/2} - v^{n+1/2}) / dt - f
+        r_new = bulk.mass[i] * bc.pres_vel[q] * ((int2 - int1) - dint) / (dt * dt) - f[i, c]
+        work += 0.5 * (st.reaction[q] + r_new) * dt * v[i, c]
+        st.reaction[q] = r_new
+    acc[ACC_W_EXT] += work
+    acc[ACC_STEP] += 1.0
+
+
+@numba.njit(cache=True)
+def run_steps(n_steps, dt, bulk, bc, coh, pl, st, acc, wheel):
+    """Advance up to ``n_steps`` central-difference steps of size ``dt`` (s) in one call.
+
+    Parameters
+    ----------
+    n_steps : int
+    dt : float, s.
+    bulk, bc, coh, pl : :data:`Bulk`, :data:`Boundary`, :data:`Cohesive`, :data:`Planes`
+        Flat arrays of the prepared model (:class:`~sandrepro.solver.solver.Solver`).
+    st : :data:`~sandrepro.solver.state.Arrays`
+        State arrays, updated in place (``st.v`` holds the mid-step velocity).
+    acc : (ACC_SIZE,) float64
+        Time, step count and energy accumulators, updated in place.
+    wheel : :data:`WheelStep` or None
+        The rigid wheel and the contact arrays; None for a model without them.
+
+    Returns
+    -------
+    (steps_done, status)
+        ``status`` is :data:`DONE`, :data:`TRAVEL_REACHED` (the wheel's travel reached
+        ``wheel.travel_end`` in the last step done) or ``-n_needed`` when the contact
+        pair list overflowed: step ``steps_done + 1`` is pending (grow
+        ``wheel.contact.pair_seg``, then :func:`finish_pending_step`).
+    """
+    for k in range(n_steps):
+        step_to_contact(dt, bulk, bc, coh, pl, st, acc, wheel)
+        if wheel is not None:
+            status = contact_step(dt, st, acc, wheel.state, wheel.params, wheel.contact,
+                                  bulk.mass)
+            if status < 0:
+                return k, status
+        complete_step(dt, bulk, bc, pl, st, acc)
+        if wheel is not None and wheel.state[W_S] >= wheel.travel_end:
+            return k + 1, TRAVEL_REACHED
+    return n_steps, DONE
+
+
+@numba.njit(cache=True)
+def finish_pending_step(dt, bulk, bc, pl, st, acc, wheel):
+    """Finish the step :func:`run_steps` left pending: contact forces, then step 5.
+
+    Returns 0, or ``-n_needed`` when the pair list is still too short (nothing changed).
+    """
+    status = contact_step(dt, st, acc, wheel.state, wheel.params, wheel.contact, bulk.mass)
+    if status < 0:
+        return status
+    complete_step(dt, bulk, bc, pl, st, acc)
+    return 0
+
+
+@numba.njit(cache=True)
+def initialize(bulk, bc, coh, pl, st, acc, dt):
+    """Forces at the current state; ``st.v`` holds the whole-step velocity on entry.
+
+    Zeroes ``st.f``, evaluates the forces (viscosity with ``st.v``), adds the loads
+    and sets the reactions (with the increment ``dt`` the run will use) and the
+    velocities of the prescribed dofs.
+    """
+    f = st.f
+    for i in range(f.shape[0]):
+        f[i, 0] = 0.0
+        f[i, 1] = 0.0
+    t = acc[ACC_TIME]
+    amp, _, d0 = smooth_step(t - bc.ramp_start, bc.ramp_time)
+    _, _, dm = smooth_step(t - dt - bc.ramp_start, bc.ramp_time)
+    _, _, dp = smooth_step(t + dt - bc.ramp_start, bc.ramp_time)
+    lamp, _, _ = smooth_step(t, bc.load_ramp_time)
+    pd = bc.pres_dofs
+    for q in range(pd.shape[0]):
+        st.v[pd[q] // 2, pd[q] % 2] = bc.pres_vel[q] * amp
+    evaluate_forces(bulk, coh, pl, st, acc, 0.0)
+    for q in range(pd.shape[0]):
+        i = pd[q] // 2
+        c = pd[q] % 2
+        st.reaction[q] = bulk.mass[i] * bc.pres_vel[q] * ((dp - d0) - (d0 - dm)) / (dt * dt) \
+            - f[i, c]
+    ld = bc.load_dofs
+    for q in range(ld.shape[0]):
+        f[ld[q] // 2, ld[q] % 2] += lamp * bc.load_val[q]
+
+
+# ----------------------------------------------------------------------------
+# Python driver
+# ----------------------------------------------------------------------------
+
+
+def advance(n_steps: int, dt: float, bulk, bc, coh, pl, st, acc,
+            wheel: WheelStep | None = None) -> tuple[int, bool, WheelStep | None]:
+    """Advance up to ``n_steps`` steps through :func:`run_steps`, growing the pair list.
+
+    Returns ``(steps done, travel reached, wheel)``; ``wheel`` is the one passed in,
+    or a copy with a longer contact pair list (keep it).
+    """
+    done = 0
+    while done < n_steps:
+        k, status = run_steps(n_steps - done, dt, bulk, bc, coh, pl, st, acc, wheel)
+        done += k
+        if status == TRAVEL_REACHED:
+            return done, True, wheel
+        if status < 0:
+            wheel = wheel._replace(contact=grow_pairs(wheel.contact, -status))
+            if finish_pending_step(dt, bulk, bc, pl, st, acc, wheel) < 0:
+                raise RuntimeError("contact pair list keeps overflowing")
+            done += 1
+            if wheel.state[W_S] >= wheel.travel_end:
+                return done, True, wheel
+    return done, False, wheel
