@@ -130,3 +130,11 @@ def test_fragment_count_is_one_per_particle_until_elements_go_then_one_per_trian
     setup.cd.coh_alive[:] = ~cut_model[sv.coh_order]
     n, labels = wr.fragments(setup)
     assert n == 2 and len(set(labels[side])) == 1 and len(set(labels[~side])) == 1
+
+
+def test_adhesion_enhancement_is_the_signed_wheel_force_over_the_load():
+    """mu = s_op F_x / N: 1200 N driving a 60 kN wheel in traction is 0.02; 1800 N holding
+    it back in braking (F_x = -1800 N) is 0.03; a force against the operation is negative."""
+    assert wr.adhesion_enhancement(1200.0, 60000.0, traction=True) == pytest.approx(0.02)
+    assert wr.adhesion_enhancement(-1800.0, 60000.0, traction=False) == pytest.approx(0.03)
+    assert wr.adhesion_enhancement(1200.0, 60000.0, traction=False) == pytest.approx(-0.02)

@@ -71,6 +71,22 @@ def wheel_kinematics(t, wp):
     return s, vx, -wp.slip_factor * s / wp.radius, -wp.slip_factor * vx / wp.radius
 
 
+@numba.njit(cache=True, inline="always")
+def cohesive_midline(x, coh_conn, e):
+    """Nodes of cohesive element ``e`` and its midline vector ``(tx, ty)`` (mm).
+
+    ``t = (x_2 + x_3 - x_1 - x_4) / 2``: the mean of its two faces, nodes 1-4 in
+    COH2D4 order (face 1-2 on face 4-3).
+    """
+    i1 = coh_conn[e, 0]
+    i2 = coh_conn[e, 1]
+    i3 = coh_conn[e, 2]
+    i4 = coh_conn[e, 3]
+    tx = 0.5 * (x[i2, 0] + x[i3, 0] - x[i1, 0] - x[i4, 0])
+    ty = 0.5 * (x[i2, 1] + x[i3, 1] - x[i1, 1] - x[i4, 1])
+    return i1, i2, i3, i4, tx, ty
+
+
 @numba.njit(cache=True)
 def refresh_surfaces(x, coh_conn, deleted, cd, k_n=0.0, thickness=1.0):
     """After deletions: activate the exposed faces, regroup glued nodes, update penalties.
@@ -90,12 +106,7 @@ def refresh_surfaces(x, coh_conn, deleted, cd, k_n=0.0, thickness=1.0):
         cd.kt_seg[i] = cd.k_seg[i] * cd.k_scale[i] if cd.k_scale[i] < 1.0 else 0.0
     for e in range(coh_conn.shape[0]):
         if deleted[e] and cd.coh_alive[e]:
-            i1 = coh_conn[e, 0]
-            i2 = coh_conn[e, 1]
-            i3 = coh_conn[e, 2]
-            i4 = coh_conn[e, 3]
-            tx = 0.5 * (x[i2, 0] + x[i3, 0] - x[i1, 0] - x[i4, 0])
-            ty = 0.5 * (x[i2, 1] + x[i3, 1] - x[i1, 1] - x[i4, 1])
+            i1, i2, i3, i4, tx, ty = cohesive_midline(x, coh_conn, e)
             w = 0.5 * math.sqrt(tx * tx + ty * ty) * thickness
             for i in (i1, i2, i3, i4):
                 kn = k_n if k_n > 0.0 else cd.coef_seg[i]
@@ -136,12 +147,7 @@ def hand_over_compression(x, coh_conn, deleted, coh_alive, dissipated, k_n, thic
     for e in range(coh_conn.shape[0]):
         if not (deleted[e] and coh_alive[e]):
             continue
-        i1 = coh_conn[e, 0]
-        i2 = coh_conn[e, 1]
-        i3 = coh_conn[e, 2]
-        i4 = coh_conn[e, 3]
-        tx = 0.5 * (x[i2, 0] + x[i3, 0] - x[i1, 0] - x[i4, 0])
-        ty = 0.5 * (x[i2, 1] + x[i3, 1] - x[i1, 1] - x[i4, 1])
+        i1, i2, i3, i4, tx, ty = cohesive_midline(x, coh_conn, e)
         length = math.sqrt(tx * tx + ty * ty)
         if length <= 0.0:
             continue

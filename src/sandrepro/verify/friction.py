@@ -38,6 +38,7 @@ Units: mm, N, MPa, t, s; energy mJ. Plane strain, thickness 1 mm (forces per mm)
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
@@ -104,6 +105,69 @@ def _block_segments(nx: int, ny: int, offset: int, triangles: np.ndarray) -> ct.
                        -np.ones(n, np.int64))
 
 
+#: The meshes of the case: rail nodes first, then the block's; node sets of the block
+#: (all, top row, bottom row, the carriage's), the rail's top row, constraints.
+BlockOnRail = namedtuple(
+    "BlockOnRail",
+    "nodes triangles material_id n_rail_nodes nbx nby block_triangles block top bottom "
+    "rail_top held fixed prescribed",
+)
+
+
+def _block_on_rail(block_width, block_height, size, rail_width, rail_height,
+                   rail_size) -> BlockOnRail:
+    """The quartz block on the steel block (mm): meshes, node sets, constraints."""
+    nrx = max(2, int(round(rail_width / rail_size)))
+    nry = max(1, int(round(rail_height / rail_size)))
+    # shifted by a third of an element so that no rail node sits under a block node
+    shift = rail_width / nrx / 3.0
+    rail_x, rail_t = grid_mesh(-0.5 * rail_width + shift, 0.5 * rail_width + shift,
+                               -rail_height, 0.0, nrx, nry)
+    nr = rail_x.shape[0]
+    nbx = max(1, int(round(block_width / size)))
+    nby = max(1, int(round(block_height / size)))
+    blk_x, blk_t = grid_mesh(-0.5 * block_width, 0.5 * block_width, 0.0, block_height, nbx, nby,
+                             offset=nr)
+    nodes = np.vstack([rail_x, blk_x])
+    tri = np.vstack([rail_t, blk_t])
+    n = nodes.shape[0]
+    mat_id = np.concatenate([np.zeros(rail_t.shape[0], np.int64),
+                             np.ones(blk_t.shape[0], np.int64)])
+    blk = np.arange(nr, n)
+    top = nr + nby * (nbx + 1) + np.arange(nbx + 1)
+    bottom = nr + np.arange(nbx + 1)
+    rail_top = nry * (nrx + 1) + np.arange(nrx + 1)  # rail's top row, left to right
+    fixed = np.zeros((n, 2), bool)
+    fixed[np.arange(nrx + 1)] = True  # encastre bottom
+    # the rows above the bottom one are held by a rigid carriage: x prescribed, y free,
+    # so the block can neither tip about its leading corner nor dig it in
+    held = top if nby == 1 else nr + np.arange(nbx + 1, (nbx + 1) * (nby + 1))
+    prescribed = np.zeros((n, 2), bool)
+    prescribed[held, 0] = True
+    return BlockOnRail(nodes, tri, mat_id, nr, nbx, nby, blk_t, blk, top, bottom, rail_top,
+                       held, fixed, prescribed)
+
+
+def _block_model(g: BlockOnRail, pressure, block_width, drag_speed, load_time, t_pre,
+                 accel_time) -> tuple[Model, np.ndarray]:
+    """The model: steel and quartz, the carriage's drag ramped on after ``t_pre`` (s), the
+    pressure (MPa) on the block's top edges lumped (half an edge at the ends), ramped over
+    ``load_time`` (s). Returns it and the top nodes' loads (N)."""
+    n = g.nodes.shape[0]
+    dx_b = block_width / g.nbx
+    load_y = np.full(g.top.size, -pressure * dx_b)
+    load_y[[0, -1]] *= 0.5
+    drag = np.zeros((n, 2))
+    drag[g.held, 0] = drag_speed
+    load = np.zeros((n, 2))
+    load[g.top, 1] = load_y
+    model = Model(g.nodes, g.triangles, np.array([STEEL, QUARTZ]), material_id=g.material_id,
+                  fixed=g.fixed, prescribed=g.prescribed, prescribed_velocity=drag,
+                  ramp_time=accel_time, ramp_start=t_pre, external_force=load,
+                  load_ramp_time=load_time)
+    return model, load_y
+
+
 def _block_contact(nodes, seg, node_class, mu, penalty, capture, ext_tol, skin) -> tuple:
     """:data:`~sandrepro.solver.wheel_contact.ContactData` of the block on the rail.
 
@@ -130,8 +194,7 @@ def _block_contact(nodes, seg, node_class, mu, penalty, capture, ext_tol, skin) 
     return cd
 
 
-def _drag(sv, st, cd, n_steps, t_meas, damping, blk, held, bottom, rail_top, load_time,
-          load_total):
+def _drag(sv, st, cd, n_steps, t_meas, damping, g: BlockOnRail, load_time, load_total):
     """Step the block through the integrator; sum the contact force over the window.
 
     The contact force on the block is the sum of its nodal forces less the applied
@@ -142,6 +205,7 @@ def _drag(sv, st, cd, n_steps, t_meas, damping, blk, held, bottom, rail_top, loa
     penetration and the largest one in the window (mm).
     """
     x, v, f = st.x, st.v, st.f
+    blk, held, bottom, rail_top = g.block, g.held, g.bottom, g.rail_top
     mass = sv.mass
     free = sv.bulk.inv_mass > 0.0
     v_rel = np.zeros_like(v)
@@ -216,74 +280,36 @@ def sliding_friction(mu: float = 0.5, reference_mu: float | None = None,
     """
     mu = float(mu)
     reference_mu = mu if reference_mu is None else float(reference_mu)
-    # ---- meshes: rail nodes first, then the block
-    nrx = max(2, int(round(rail_width / rail_size)))
-    nry = max(1, int(round(rail_height / rail_size)))
-    # shifted by a third of an element so that no rail node sits under a block node
-    shift = rail_width / nrx / 3.0
-    rail_x, rail_t = grid_mesh(-0.5 * rail_width + shift, 0.5 * rail_width + shift,
-                               -rail_height, 0.0, nrx, nry)
-    nr = rail_x.shape[0]
-    nbx = max(1, int(round(block_width / size)))
-    nby = max(1, int(round(block_height / size)))
-    blk_x, blk_t = grid_mesh(-0.5 * block_width, 0.5 * block_width, 0.0, block_height, nbx, nby,
-                             offset=nr)
-    nodes = np.vstack([rail_x, blk_x])
-    tri = np.vstack([rail_t, blk_t])
-    n = nodes.shape[0]
-    mat_id = np.concatenate([np.zeros(rail_t.shape[0], np.int64),
-                             np.ones(blk_t.shape[0], np.int64)])
-    blk = np.arange(nr, n)
-    top = nr + nby * (nbx + 1) + np.arange(nbx + 1)
-    bottom = nr + np.arange(nbx + 1)
-    rail_top = nry * (nrx + 1) + np.arange(nrx + 1)  # rail's top row, left to right
-    fixed = np.zeros((n, 2), bool)
-    fixed[np.arange(nrx + 1)] = True  # encastre bottom
-    # the rows above the bottom one are held by a rigid carriage: x prescribed, y free,
-    # so the block can neither tip about its leading corner nor dig it in
-    held = top if nby == 1 else nr + np.arange(nbx + 1, (nbx + 1) * (nby + 1))
-    prescribed = np.zeros((n, 2), bool)
-    prescribed[held, 0] = True
-    # ---- load: the pressure on the top edges, lumped (half an edge at the ends)
-    dx_b = block_width / nbx
-    load_y = np.full(top.size, -pressure * dx_b)
-    load_y[[0, -1]] *= 0.5
-    applied = pressure * block_width  # N (per mm of thickness)
+    g = _block_on_rail(block_width, block_height, size, rail_width, rail_height, rail_size)
     t_pre = load_time + hold_time
-    # the carriage: x velocity ramped on after the load and the hold
-    drag = np.zeros((n, 2))
-    drag[held, 0] = drag_speed
-    load = np.zeros((n, 2))
-    load[top, 1] = load_y
-    model = Model(nodes, tri, np.array([STEEL, QUARTZ]), material_id=mat_id, fixed=fixed,
-                  prescribed=prescribed, prescribed_velocity=drag, ramp_time=accel_time,
-                  ramp_start=t_pre, external_force=load, load_ramp_time=load_time)
+    model, load_y = _block_model(g, pressure, block_width, drag_speed, load_time, t_pre,
+                                 accel_time)
+    applied = pressure * block_width  # N (per mm of thickness)
     # ---- contact: rail top (class 0) and the block's outline (class 1), two-pass
     seg = ct.Segments.concatenate([
-        ct.rail_segments(np.stack([rail_top[1:], rail_top[:-1]], 1), 0),
-        _block_segments(nbx, nby, nr, blk_t),
+        ct.rail_segments(np.stack([g.rail_top[1:], g.rail_top[:-1]], 1), 0),
+        _block_segments(g.nbx, g.nby, g.n_rail_nodes, g.block_triangles),
     ])
-    node_class = np.zeros(n, np.int64)
-    node_class[blk] = ct.CLASS_PARTICLE
-    cd = _block_contact(nodes, seg, node_class, mu, penalty, capture, ext_tol, skin)
+    node_class = np.zeros(g.nodes.shape[0], np.int64)
+    node_class[g.block] = ct.CLASS_PARTICLE
+    cd = _block_contact(g.nodes, seg, node_class, mu, penalty, capture, ext_tol, skin)
     # ---- increment: bulk and contact springs (a node may carry up to three) in square
     probe = Solver(model)
-    k_node = cd.k_seg
-    sel = k_node > 0
-    dt_c = float(np.min(2.0 * np.sqrt(probe.mass[sel] / (3.0 * k_node[sel]))))
+    sel = cd.k_seg > 0
+    dt_c = float(np.min(2.0 * np.sqrt(probe.mass[sel] / (3.0 * cd.k_seg[sel]))))
     dt = DEFAULT_SAFETY / math.sqrt(probe.dt_stable ** -2 + dt_c ** -2)
     sv = Solver(model, dt=dt)
     st = sv.initial_state()
     t_meas = t_pre + accel_time + startup
     n_steps = int(math.ceil((t_meas + window) / dt))
-    sums, x_start, max_pen, pen_meas = _drag(sv, st, cd, n_steps, t_meas, damping, blk, held,
-                                             bottom, rail_top, load_time, load_y.sum())
+    sums, x_start, max_pen, pen_meas = _drag(sv, st, cd, n_steps, t_meas, damping, g,
+                                             load_time, load_y.sum())
     x = st.x
     if not np.isfinite(x).all():
         raise FloatingPointError("sliding-friction: non-finite state")
     f_t = sums[0] / sums[3]
     f_n = sums[1] / sums[3]
-    slid = (x[bottom, 0].mean() - x_start[0]) - (x[rail_top, 0].mean() - x_start[1])
+    slid = (x[g.bottom, 0].mean() - x_start[0]) - (x[g.rail_top, 0].mean() - x_start[1])
     stick_slip = mu * pen_meas
     slip_ratio = slid / stick_slip if stick_slip > 0 else float("inf")
     ratio = f_t / f_n
@@ -299,4 +325,4 @@ def sliding_friction(mu: float = 0.5, reference_mu: float | None = None,
                   friction_ratio=ratio, tangential_force_N=f_t, normal_force_N=f_n,
                   applied_load_N=applied, slip_mm=slid, stick_slip_mm=stick_slip,
                   slip_ratio=slip_ratio, max_penetration_mm=max_pen, dt_s=dt,
-                  steps=n_steps, n_triangles=int(tri.shape[0]))
+                  steps=n_steps, n_triangles=int(g.triangles.shape[0]))

@@ -63,7 +63,7 @@ from sandrepro.wheel_rail.failure import (
 )
 from sandrepro.wheel_rail.fragment_labels import fragments
 from sandrepro.wheel_rail.hertz import fit_hertz_profile, hertz_line_contact
-from sandrepro.wheel_rail.observables import energies
+from sandrepro.wheel_rail.observables import adhesion_enhancement, energies
 from sandrepro.wheel_rail.run_loop import (
     MAX_PRELOAD_EXTENSIONS,
     RunResult,
@@ -78,7 +78,7 @@ from sandrepro.wheel_rail.setup import WheelRailSetup, build, initial_wheel_stat
 __all__ = [
     "EnergyBalanceFailure", "InvertedElement", "MAX_PRELOAD_EXTENSIONS", "NonFiniteState",
     "RunFailure", "RunInterrupted", "RunResult", "RunawayPenetration", "WheelRailSetup",
-    "advance", "build", "energies", "estimate_resources", "finish_checkpoint",
-    "fit_hertz_profile", "fragments", "hertz_line_contact", "initial_wheel_state",
-    "robustness_options", "run", "settle_preload",
+    "adhesion_enhancement", "advance", "build", "energies", "estimate_resources",
+    "finish_checkpoint", "fit_hertz_profile", "fragments", "hertz_line_contact",
+    "initial_wheel_state", "robustness_options", "run", "settle_preload",
 ]
