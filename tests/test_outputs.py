@@ -9,9 +9,9 @@ import xarray as xr
 
 from sandrepro.geometry.cohesive_insertion import insert_cohesive
 from sandrepro.geometry.meshing import mesh_ellipse
+from sandrepro.solver.history import snapshots_dataset, write_netcdf, write_vtu
 from sandrepro.solver.model import Model, RigidPlane
 from sandrepro.solver.solver import Solver
-from sandrepro.solver.history import snapshots_dataset, write_netcdf, write_vtu
 
 
 @pytest.fixture(scope="module")
