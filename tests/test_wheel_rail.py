@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from sandrepro import wheel_rail as wr
+from sandrepro.solver.wheel_contact import W_MAXPEN
 from sandrepro.verify.wheel_rail_cases import _config
 
 # A coarse, short rail that settles in a few seconds (the paper config is in verify).
@@ -65,7 +66,7 @@ def test_preload_energy_balance_closes(settled):
 
 def test_wheel_contact_penetration_is_a_small_fraction_of_the_element(settled):
     _, _, ws, _ = settled
-    assert ws[wr.W_MAXPEN] < 0.05 * 0.1  # 5 % of the 0.1 mm particle element
+    assert ws[W_MAXPEN] < 0.05 * 0.1  # 5 % of the 0.1 mm particle element
 
 
 @pytest.mark.parametrize("operation", ["traction", "braking"])
@@ -129,3 +130,11 @@ def test_fragment_count_is_one_per_particle_until_elements_go_then_one_per_trian
     setup.cd.coh_alive[:] = ~cut_model[sv.coh_order]
     n, labels = wr.fragments(setup)
     assert n == 2 and len(set(labels[side])) == 1 and len(set(labels[~side])) == 1
+
+
+def test_adhesion_enhancement_is_the_signed_wheel_force_over_the_load():
+    """mu = s_op F_x / N: 1200 N driving a 60 kN wheel in traction is 0.02; 1800 N holding
+    it back in braking (F_x = -1800 N) is 0.03; a force against the operation is negative."""
+    assert wr.adhesion_enhancement(1200.0, 60000.0, traction=True) == pytest.approx(0.02)
+    assert wr.adhesion_enhancement(-1800.0, 60000.0, traction=False) == pytest.approx(0.03)
+    assert wr.adhesion_enhancement(1200.0, 60000.0, traction=False) == pytest.approx(-0.02)

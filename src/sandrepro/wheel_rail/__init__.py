@@ -3,10 +3,12 @@ r"""The paper's wheel-rail model: rigid wheel, deformable rail, cohesive particl
 Units: mm, N, MPa, t, s; energy mJ. Plane strain, thickness 1 mm. The rail top is
 y = 0, the wheel's initial contact point x = 0, the wheel moves towards +x.
 
-The subpackage owns the set-up of one case (:mod:`.setup`), the step kernels of
-the wheel and its contact (:mod:`.stepping`), what a run records (:mod:`.observables`:
-the adhesion enhancement ``mu``), the Hertz check (:mod:`.hertz`), fragment labels
-(:mod:`.fragment_labels`), the failure checks (:mod:`.failure`) and the run loop (:mod:`.run_loop`).
+The subpackage owns the set-up of one case (:mod:`.setup`), what a run records
+(:mod:`.observables`: :func:`~.observables.adhesion_enhancement` ``mu``), the Hertz check
+(:mod:`.hertz`), fragment labels (:mod:`.fragment_labels`), the failure checks
+(:mod:`.failure`) and the run loop (:mod:`.run_loop`). The wheel's step and its contact
+run inside the one integrator (:mod:`sandrepro.solver.integrator`,
+:mod:`sandrepro.solver.wheel_contact`).
 
 Wheel (rigid analytic circle, radius R, reference point at its centre)
 ----------------------------------------------------------------------
@@ -61,7 +63,7 @@ from sandrepro.wheel_rail.failure import (
 )
 from sandrepro.wheel_rail.fragment_labels import fragments
 from sandrepro.wheel_rail.hertz import fit_hertz_profile, hertz_line_contact
-from sandrepro.wheel_rail.observables import energies
+from sandrepro.wheel_rail.observables import adhesion_enhancement, energies
 from sandrepro.wheel_rail.run_loop import (
     MAX_PRELOAD_EXTENSIONS,
     RunResult,
@@ -76,7 +78,7 @@ from sandrepro.wheel_rail.setup import WheelRailSetup, build, initial_wheel_stat
 __all__ = [
     "EnergyBalanceFailure", "InvertedElement", "MAX_PRELOAD_EXTENSIONS", "NonFiniteState",
     "RunFailure", "RunInterrupted", "RunResult", "RunawayPenetration", "WheelRailSetup",
-    "advance", "build", "energies", "estimate_resources", "finish_checkpoint",
-    "fit_hertz_profile", "fragments", "hertz_line_contact", "initial_wheel_state",
-    "robustness_options", "run", "settle_preload",
+    "adhesion_enhancement", "advance", "build", "energies", "estimate_resources",
+    "finish_checkpoint", "fit_hertz_profile", "fragments", "hertz_line_contact",
+    "initial_wheel_state", "robustness_options", "run", "settle_preload",
 ]
