@@ -15,6 +15,7 @@ import numpy as np
 from tqdm import tqdm
 
 from sandrepro.io import checkpoint as ckpt
+from sandrepro.io.provenance import run_config_hash
 from sandrepro.io.run_files import HISTORY_UNITS, run_dataset
 from sandrepro.solver import integrator
 from sandrepro.solver.history import write_netcdf, write_vtu
@@ -33,7 +34,6 @@ from sandrepro.wheel_rail.hertz import contact_pressure, fit_hertz_profile
 from sandrepro.wheel_rail.observables import energies, record, snapshot
 from sandrepro.wheel_rail.setup import (
     WheelRailSetup,
-    config_hash,
     initial_wheel_state,
     simulation_options,
 )
@@ -337,7 +337,7 @@ def _run_info(setup: WheelRailSetup, st: State, preload: dict, wall: float) -> d
         "added_mass_percent": setup.added_mass_percent,
         "steps": st.step,
         "wall_time_s": wall,
-        "config_hash": config_hash(setup.config),
+        "config_hash": run_config_hash(setup.config),
         "preload_half_width_mm": preload["half_width_mm"],
         "preload_peak_pressure_MPa": preload["peak_pressure_MPa"],
         "preload_load_residual": preload["load_residual"],

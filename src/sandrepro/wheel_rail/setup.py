@@ -5,8 +5,6 @@ Units: mm, N, MPa, t, s.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 from dataclasses import dataclass
 
@@ -305,8 +303,3 @@ def initial_wheel_state(setup: WheelRailSetup) -> np.ndarray:
     ws = np.zeros(W_SIZE)
     ws[W_Y] = setup.wp.radius
     return ws
-
-
-def config_hash(config: dict) -> str:
-    """Short SHA-256 of the config (sorted JSON)."""
-    return hashlib.sha256(json.dumps(config, sort_keys=True, default=str).encode()).hexdigest()[:16]
