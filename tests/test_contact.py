@@ -22,30 +22,31 @@ def wheel_call(x, v, nodes, centre, radius, wv, omega, k, kt, mu, slip, dt, mass
     n = x.shape[0]
     force = np.zeros((n, 2))
     wf = np.zeros(3)
+    cd = C.contact_data(
+        node_class=np.zeros(n, np.int64), segments=C.Segments.empty(), contact_on=ON,
+        mu_matrix=MU, capture=0.0, ext_tol=0.0, skin=0.0, wheel_nodes=nodes, k_node=k,
+        kt_node=kt, mu_node=mu, damping_ratio=damping,
+    )._replace(slip_wheel=slip)  # the caller's history array, updated in place
     pen, n_act, *energies = C.wheel_contact_forces(
         x,
         v,
-        np.asarray(nodes, np.int64),
+        float(dt),
+        cd,
         np.asarray(centre, float),
         float(radius),
         np.asarray(wv, float),
         float(omega),
-        k,
-        kt,
-        mu,
-        slip,
-        float(dt),
         force,
         wf,
-        np.ones(x.shape[0]) if mass is None else mass,
-        float(damping),
+        np.ones(n) if mass is None else mass,
     )
     wheel_call.energies = energies
     return force, wf, pen, n_act
 
 
 class Scene:
-    """Flat arrays of a node-to-segment problem, with build and force calls."""
+    """A node-to-segment problem: positions, masses and its contact data, with build and
+    force calls."""
 
     def __init__(
         self,
@@ -61,89 +62,55 @@ class Scene:
         skin=0.01,
         contact_on=ON,
         mu_matrix=MU,
+        **options,
     ):
         self.x = np.ascontiguousarray(x, dtype=np.float64)
         n = self.x.shape[0]
         self.seg = seg
-        self.active = np.ones(seg.n, np.bool_) if active is None else np.asarray(active, np.bool_)
-        self.node_class = np.asarray(node_class, np.int64)
-        # direct glue partners (C.glue_partners), -1 where none
-        self.group = np.full((n, 2), -1, np.int64) if group is None else np.asarray(group, np.int64)
-        self.k = np.full(n, float(k))
-        self.k_scale = np.ones(n)
-        self.kt = np.full(n, float(kt))
-        self.capture, self.ext_tol, self.skin = capture, ext_tol, skin
-        self.contact_on = contact_on
-        self.mu_matrix = mu_matrix
-        self.work = C.allocate_pair_work(n, seg.n)
-        self.slip = np.zeros((n, 2))
-        self.pen_off = np.full((n, 2), -2.0)
-        self.k_class = np.ones((2, 2))
-        self.kt_used = np.zeros(n)
+        self.cd = C.contact_data(
+            node_class=node_class,
+            segments=seg,
+            contact_on=contact_on,
+            mu_matrix=mu_matrix,
+            capture=capture,
+            ext_tol=ext_tol,
+            skin=skin,
+            seg_active=np.ones(seg.n, np.bool_) if active is None else active,
+            glue=group,  # direct glue partners (C.glue_partners), -1 where none
+            k_seg=np.full(n, float(k)),
+            kt_seg=np.full(n, float(kt)),
+            **options,
+        )
         self.mass = np.ones(n)
-        self.damping = 0.0
+
+    def set(self, **fields):
+        """Replace fields of the contact data (class tables, damping, capture)."""
+        self.cd = self.cd._replace(**fields)
 
     @property
     def radius(self):
-        return C.search_radius(self.capture, self.ext_tol, self.skin)
+        return C.search_radius(self.cd.capture, self.cd.ext_tol, self.cd.skin)
 
     def build(self, cell_size=0.0):
-        return C.build_pairs_grow(
-            self.x,
-            self.seg,
-            self.active,
-            self.node_class,
-            self.contact_on,
-            self.group,
-            self.radius,
-            self.work,
-            cell_size,
-        )
+        self.set(cell_size=float(cell_size))
+        n, self.cd = C.build_pairs_grow(self.x, self.cd)
+        return n
 
     def forces(self, v=None, dt=1e-8):
         v = np.zeros_like(self.x) if v is None else v
-        w = self.work
         force = np.zeros_like(self.x)
         pen, n_act, *self.energies = C.segment_contact_forces(
-            self.x,
-            v,
-            self.seg.nodes,
-            self.active,
-            self.seg.excl,
-            self.seg.cls,
-            self.node_class,
-            self.mu_matrix,
-            self.k_class,
-            self.k,
-            self.kt,
-            self.k_scale,
-            self.capture,
-            self.ext_tol,
-            float(dt),
-            w.seg_list,
-            w.seg_geom,
-            w.node_normal,
-            w.slave_nodes,
-            w.pair_ptr,
-            w.pair_seg,
-            w.meta,
-            w.fmeta,
-            self.slip,
-            force,
-            self.pen_off,
-            self.kt_used,
-            self.mass,
-            self.damping,
+            self.x, v, float(dt), self.cd, force, self.mass
         )
         return force, pen, n_act
 
     def pair_set(self):
-        w = self.work
+        cd = self.cd
         out = set()
-        for kk in range(w.n_slaves):
-            i = int(w.slave_nodes[kk])
-            for q in range(w.pair_ptr[kk], w.pair_ptr[kk + 1]):
-                out.add((i, int(w.pair_seg[q])))
+        for kk in range(cd.meta[C.META_N_SLAVES]):
+            i = int(cd.slave_nodes[kk])
+            for q in range(cd.pair_ptr[kk], cd.pair_ptr[kk + 1]):
+                out.add((i, int(cd.pair_seg[q])))
         return out
 
 
@@ -375,7 +342,7 @@ def test_node_to_segment_force_is_distributed_with_balance(seed):
     x[3] = [x[2, 0] + 0.08, rng.uniform(-5e-3, 5e-3)]
     x = x @ rot.T + rng.uniform(-3, 3, 2)
     s = Scene(x, seg, cls, capture=0.02, ext_tol=0.005)
-    s.slip[:] = rng.normal(0, 50.0, (4, 2))
+    s.cd.slip_seg[:] = rng.normal(0, 50.0, (4, 2))
     s.build()
     f, pen, n_act = s.forces(v=rng.normal(0, 1e4, (4, 2)), dt=1e-8)
     assert n_act >= 1 and pen > 0
@@ -383,7 +350,7 @@ def test_node_to_segment_force_is_distributed_with_balance(seed):
     assert np.all(np.abs(f.sum(0)) <= 1e-12 * scale)
     assert abs(moments(x, f)) <= 1e-12 * scale * np.abs(x).max()
     # The friction part is really there and capped by mu f_n on the slave.
-    ft = np.linalg.norm(s.slip[2])
+    ft = np.linalg.norm(s.cd.slip_seg[2])
     assert 0 < ft <= 0.5 * 1e5 * pen * (1 + 1e-12)
 
 
@@ -459,9 +426,8 @@ def test_broad_phase_finds_same_pairs_as_brute_force(seed):
     seg.excl[:, 2] = np.where(rng.random(seg.n) < 0.5, rng.integers(0, n, seg.n), -1)
     on = np.array([[False, True], [True, True]])
     for cell_size, capture, max_cells in [(0.0, 0.05, None), (0.03, 0.2, None), (0.0, 0.05, 7)]:
-        s = Scene(x, seg, cls, active=active, group=group, capture=capture, contact_on=on)
-        if max_cells is not None:
-            s.work = C.allocate_pair_work(n, seg.n, pairs_per_node=1, max_cells=max_cells)
+        sizes = {} if max_cells is None else {"pairs_per_node": 1, "max_cells": max_cells}
+        s = Scene(x, seg, cls, active=active, group=group, capture=capture, contact_on=on, **sizes)
         s.build(cell_size)
         ref = brute_force_pairs(x, seg, active, cls, on, group, s.radius)
         assert len(ref) > 200
@@ -471,36 +437,12 @@ def test_broad_phase_finds_same_pairs_as_brute_force(seed):
 def test_broad_phase_reports_overflow_with_the_needed_size():
     rng = np.random.default_rng(5)
     x, seg, cls = polygons_scene(rng.uniform(0, 2, (5, 2)), 0.4, 0.1, rng, rail=(0, 2))
-    s = Scene(x, seg, cls)
-    w = C.allocate_pair_work(x.shape[0], seg.n)
-    w.pair_seg = np.zeros(3, np.int64)
-    n = C.build_pairs(
-        x,
-        seg.nodes,
-        s.active,
-        seg.excl,
-        seg.cls,
-        s.node_class,
-        ON,
-        s.group,
-        s.radius,
-        0.0,
-        w.node_mark,
-        w.cell_start,
-        w.cell_fill,
-        w.cell_items,
-        w.seg_list,
-        w.seg_geom,
-        w.slave_nodes,
-        w.pair_ptr,
-        w.pair_seg,
-        w.x_ref,
-        w.meta,
-        w.fmeta,
-    )
+    short = Scene(x, seg, cls).cd._replace(pair_seg=np.zeros(3, np.int64))
+    n = C.build_pairs(x, short)
     assert n < -3
+    s = Scene(x, seg, cls)
     s.build()
-    assert s.work.n_pairs == -n
+    assert s.cd.meta[C.META_N_PAIRS] == -n
 
 
 def test_broad_phase_cost_grows_linearly():
@@ -515,9 +457,9 @@ def test_broad_phase_cost_grows_linearly():
         x, seg, cls = polygons_scene(centres, 0.5, 0.1, rng, noise=0.05, rail=(0, length))
         s = Scene(x, seg, cls, capture=0.025, ext_tol=0.005, skin=0.02)
         s.build()
-        w = s.work
-        per_node = np.diff(w.pair_ptr[: w.n_slaves + 1])
-        stats.append((w.n_slaves, per_node.max(), w.meta[C.META_N_TESTS] / w.n_slaves))
+        n_slaves = s.cd.meta[C.META_N_SLAVES]
+        per_node = np.diff(s.cd.pair_ptr[: n_slaves + 1])
+        stats.append((n_slaves, per_node.max(), s.cd.meta[C.META_N_TESTS] / n_slaves))
     (n1, max1, tests1), (n2, max2, tests2) = stats
     assert n2 >= 9 * n1
     assert max1 < 20 and max2 < 20
@@ -532,18 +474,17 @@ def test_pairs_from_an_old_build_stay_valid_within_half_the_skin():
     s = Scene(x, seg, cls, capture=0.03, ext_tol=0.005, skin=0.02)
     s.build()
     move = rng.normal(size=x.shape)
-    move *= (0.499 * s.skin * rng.random(x.shape[0]) / np.linalg.norm(move, axis=1))[:, None]
+    move *= (0.499 * s.cd.skin * rng.random(x.shape[0]) / np.linalg.norm(move, axis=1))[:, None]
     s.x += move
-    w = s.work
-    assert not C.needs_rebuild(s.x, w.x_ref, w.slave_nodes, w.meta, s.skin)
+    assert not C.needs_rebuild(s.x, s.cd)
     f_old, pen_old, n_old = s.forces()
-    s.slip[:] = 0
+    s.cd.slip_seg[:] = 0
     s.build()
     f_new, pen_new, n_new = s.forces()
     assert n_old == n_new > 5 and pen_old == pen_new
     np.testing.assert_allclose(f_old, f_new, rtol=0, atol=1e-12 * np.abs(f_new).max())
-    s.x[7] += [0.0, 0.501 * s.skin]
-    assert C.needs_rebuild(s.x, w.x_ref, w.slave_nodes, w.meta, s.skin)
+    s.x[7] += [0.0, 0.501 * s.cd.skin]
+    assert C.needs_rebuild(s.x, s.cd)
 
 
 # ------------------------------------------------------- cohesive exclusions
@@ -580,7 +521,7 @@ def test_faces_of_deleted_cohesive_element_contact():
     delta, k = 0.002, 1e5
     mesh, x, top = diamond(delta)
     s = particle_scene(mesh, x, [False], k=k)
-    assert s.active.all()
+    assert s.cd.seg_active.all()
     s.build()
     f, pen, n_act = s.forces()
     # Two-pass: each of the 4 face nodes is a slave at depth delta and also carries the
@@ -651,7 +592,7 @@ def test_separated_neighbour_at_the_apex_of_a_thin_triangle_is_not_deep_inside_i
     nodes = np.array([[0.0, 0.0], [0.1, 0.0], [0.05, 0.01], [0.05, 0.1]])
     mesh = insert_cohesive(nodes, np.array([[0, 1, 2], [1, 3, 2]]))  # sliver, its neighbour
     s = particle_scene(mesh, mesh.nodes.copy(), [False], k=1e5)
-    s.capture = 0.02
+    s.set(capture=0.02)
     apex_copy = 3 * 1 + 2  # the neighbour's copy of (0.05, 0.01)
     s.x[apex_copy] += [0.0, jitter]
     s.build()
@@ -720,10 +661,9 @@ def test_jittered_fragmented_particle_on_the_rail_shows_only_jitter_sized_penetr
 # --------------------------------------------------------------- dynamic tests
 def step_block(x, v, m, dt, n_steps, s: Scene, f_ext, damp_y=0.0, record=None):
     """Central differences for the two block nodes (2, 3); the rail nodes stay fixed."""
-    w = s.work
     out = []
     for _ in range(n_steps):
-        if C.needs_rebuild(x, w.x_ref, w.slave_nodes, w.meta, s.skin):
+        if C.needs_rebuild(x, s.cd):
             s.build()
         f, pen, n_act = s.forces(v, dt)
         fc = f[2:].copy()
@@ -743,7 +683,7 @@ def test_block_bounces_off_a_segment_with_the_penalty_oscillator_response():
     s.x = x
     v = np.zeros_like(x)
     v[2:] = [0.0, -v0]
-    s.mu_matrix = np.zeros((2, 2))
+    s.set(mu_matrix=np.zeros((2, 2)))
     hist = step_block(x, v, m, dt, 400, s, np.zeros(2))
     max_pen = max(h[1] for h in hist)
     assert max_pen == pytest.approx(v0 / omega, rel=0.02)  # v0 sqrt(m / k)
@@ -788,101 +728,37 @@ def test_sliding_block_friction_force_equals_mu_times_normal_load():
     assert -1e-12 < min(creep) and max(creep) <= 2 * 0.2 * load / kt * (1 + 1e-9)
 
 
-# ------------------------------------------------ penalty and stable increment
-def test_penalty_choice_keeps_penetration_below_five_percent_of_the_element():
-    e_quartz, h = 63000.0, 0.1
-    k = C.penalty_per_node(e_quartz, h, tributary_length=h, factor=2.0)
-    assert k == pytest.approx(2 * 63000.0)  # N/mm
-    for p in (1000.0, 3000.0, 6000.0):  # MPa
-        delta = C.penalty_penetration(p, e_quartz, h, factor=2.0)
-        assert delta == pytest.approx(p * h * 1.0 / k)  # force p l t over k
-        assert delta < 0.05 * h
-    assert C.penalty_factor_for(3000.0, e_quartz, 0.05) == pytest.approx(3000 / 3150)
-    # The kernel gives exactly that penetration in equilibrium with the pressure.
-    p = 3000.0
+# ------------------------------------------------ penalty
+def test_pressure_penalty_gives_the_design_penetration_in_equilibrium():
+    """A pressure penalty ``factor E / h`` times the tributary length (the wheel-rail
+    model's choice) holds a contact pressure ``p`` at the penetration ``p h / (factor E)``."""
+    e_quartz, h, factor, p = 63000.0, 0.1, 2.0, 3000.0  # MPa, mm, -, MPa
+    k = factor * e_quartz / h * h  # N/mm, tributary length h
     x, seg, cls = block_on_rail(0.0)
     s = Scene(x, seg, cls, k=k, capture=0.02)
-    s.x[2:, 1] = -float(C.penalty_penetration(p, e_quartz, h))
+    s.x[2:, 1] = -p * h / (factor * e_quartz)
     s.build()
     f, pen, _ = s.forces()
     np.testing.assert_allclose(f[2:, 1], p * h, rtol=1e-12)  # p times tributary area 0.1 mm^2
-
-
-@pytest.mark.parametrize("m_master", [np.inf, 3e-12])
-def test_penalty_stable_dt_is_the_central_difference_limit(m_master):
-    k, m = 1.26e5, 3.6e-12
-    dt_crit = float(C.penalty_stable_dt(k, m, m_master, safety=1.0))
-
-    def amplitude(dt):
-        # Relative coordinate of the two-mass oscillator.
-        u, w = 1e-3, 0.0
-        inv_m = 1 / m + (0.0 if np.isinf(m_master) else 1 / m_master)
-        peak = 0.0
-        for _ in range(400):
-            w -= dt * k * inv_m * u
-            u += dt * w
-            peak = max(peak, abs(u))
-        return peak
-
-    assert amplitude(0.99 * dt_crit) < 0.2
-    assert amplitude(1.01 * dt_crit) > 1.0
-    dt_e = 1.0e-8
-    assert float(C.combined_stable_dt(dt_e, dt_e)) == pytest.approx(dt_e / math.sqrt(2))
+    assert pen < 0.05 * h
 
 
 def test_segment_contact_step_rebuilds_only_when_needed():
     x, seg, cls = block_on_rail(-0.001)
     s = Scene(x, seg, cls, skin=0.01)
-    w = s.work
     force = np.zeros_like(x)
-    args = lambda fr: (  # noqa: E731
-        s.x,
-        np.zeros_like(x),
-        1e-8,
-        seg.nodes,
-        s.active,
-        seg.excl,
-        seg.cls,
-        s.node_class,
-        ON,
-        MU,
-        s.k_class,
-        s.group,
-        s.k,
-        s.kt,
-        s.k_scale,
-        s.capture,
-        s.ext_tol,
-        s.skin,
-        0.0,
-        fr,
-        w.node_mark,
-        w.cell_start,
-        w.cell_fill,
-        w.cell_items,
-        w.seg_list,
-        w.seg_geom,
-        w.node_normal,
-        w.slave_nodes,
-        w.pair_ptr,
-        w.pair_seg,
-        w.x_ref,
-        w.meta,
-        w.fmeta,
-        s.slip,
-        force,
-        s.pen_off,
-        s.kt_used,
-        s.mass,
-        s.damping,
-    )
-    pen, n, rebuilt, *_ = C.segment_contact_step(*args(False))
+
+    def step(force_rebuild):
+        return C.segment_contact_step(s.x, np.zeros_like(x), 1e-8, s.cd, force_rebuild, force,
+                                      s.mass)
+
+    pen, n, rebuilt, *_ = step(False)
     assert rebuilt and n == 2 and pen == pytest.approx(0.001)
-    assert not C.segment_contact_step(*args(False))[2]
+    assert not step(False)[2]
     s.x[2, 0] += 0.006
-    assert C.segment_contact_step(*args(False))[2]
-    assert C.segment_contact_step(*args(True))[2]
-    assert w.meta[C.META_N_BUILDS] == 3
+    assert step(False)[2]
+    assert step(True)[2]
+    assert s.cd.meta[C.META_N_BUILDS] == 3
 
 
 def test_class_pair_factor_stiffens_the_rail_and_reports_penetration_per_kind():
@@ -892,24 +768,24 @@ def test_class_pair_factor_stiffens_the_rail_and_reports_penetration_per_kind():
     delta, k = 0.001, 1.0e5
     x, seg, cls = block_on_rail(-delta)
     s = Scene(x, seg, cls, k=k, capture=0.02)
-    s.k_class = np.array([[1.0, 1.0], [20.0, 1.0]])
-    s.k_scale[:] = 0.25  # would soften a particle-particle pair only
+    s.set(k_class=np.array([[1.0, 1.0], [20.0, 1.0]]))
+    s.cd.k_scale[:] = 0.25  # would soften a particle-particle pair only
     s.build()
     f, pen, n_act = s.forces()
     assert n_act == 2
     np.testing.assert_allclose(f[2:, 1], 20.0 * k * delta, rtol=1e-12)
-    assert s.work.fmeta[C.FMETA_PEN_RAIL] == pytest.approx(delta)
-    assert s.work.fmeta[C.FMETA_PEN_PARTICLE] == 0.0
-    assert s.work.fmeta[C.FMETA_OVERLAP_RAIL] == pytest.approx(delta)  # the half-space
+    assert s.cd.fmeta[C.FMETA_PEN_RAIL] == pytest.approx(delta)
+    assert s.cd.fmeta[C.FMETA_PEN_PARTICLE] == 0.0
+    assert s.cd.fmeta[C.FMETA_OVERLAP_RAIL] == pytest.approx(delta)  # the half-space
     # the same block on a particle face: k_scale applies, no class factor
     particle_master = C.Segments(seg.nodes, seg.excl, np.ones(seg.n, np.int64), seg.cohesive)
     s = Scene(x, particle_master, np.array([1, 1, 1, 1]), k=k, capture=0.02)
-    s.k_class = np.array([[1.0, 1.0], [20.0, 1.0]])
-    s.k_scale[:] = 0.25
+    s.set(k_class=np.array([[1.0, 1.0], [20.0, 1.0]]))
+    s.cd.k_scale[:] = 0.25
     s.build()
     f, pen, n_act = s.forces()
     np.testing.assert_allclose(f[2:, 1], 0.25 * k * delta, rtol=1e-12)
-    assert s.work.fmeta[C.FMETA_PEN_PARTICLE] == pytest.approx(delta)
+    assert s.cd.fmeta[C.FMETA_PEN_PARTICLE] == pytest.approx(delta)
 
 
 @pytest.mark.parametrize(
@@ -939,9 +815,9 @@ def test_overlap_is_the_depth_inside_the_master_triangle(node, away, overlap):
     assert n_act == 1
     assert pen == pytest.approx(node[1], abs=1e-15)
     np.testing.assert_allclose(f[3], [0.0, -1.0e5 * node[1]], rtol=1e-12)  # out of the body
-    assert s.work.fmeta[C.FMETA_PEN_PARTICLE] == pytest.approx(node[1], abs=1e-15)
-    assert s.work.fmeta[C.FMETA_OVERLAP_PARTICLE] == pytest.approx(overlap, abs=1e-15)
-    assert s.work.fmeta[C.FMETA_OVERLAP_RAIL] == 0.0
+    assert s.cd.fmeta[C.FMETA_PEN_PARTICLE] == pytest.approx(node[1], abs=1e-15)
+    assert s.cd.fmeta[C.FMETA_OVERLAP_PARTICLE] == pytest.approx(overlap, abs=1e-15)
+    assert s.cd.fmeta[C.FMETA_OVERLAP_RAIL] == 0.0
 
 
 @pytest.mark.parametrize("factor", [0.01, 0.5, 4.0])
@@ -965,7 +841,7 @@ def test_stick_history_gains_no_energy_when_the_stick_stiffness_changes(factor):
     f_before = f[2:, 0].copy()
     np.testing.assert_allclose(np.abs(f_before), 3 * kt * 1e-4, rtol=1e-9)  # sticking
     assert held == pytest.approx(2 * (3 * kt * 1e-4) ** 2 / (2 * kt), rel=1e-9)
-    s.k_scale[:] = factor  # same-class pair: the stick stiffness becomes factor * kt
+    s.cd.k_scale[:] = factor  # same-class pair: the stick stiffness becomes factor * kt
     f, pen, n_act = s.forces(v=np.zeros_like(s.x), dt=dt)
     e_stick, d_fric = s.energies[1], s.energies[2]
     assert d_fric >= -1e-15
@@ -994,8 +870,7 @@ def test_contact_damping_gives_the_damped_oscillator_restitution_and_books_its_e
     s = Scene(x, seg, cls, k=k, kt=1e4, capture=0.02, skin=0.01)
     s.mass = np.full(x.shape[0], m)
     s.mass[:2] = np.inf  # step_block holds the rail nodes fixed
-    s.damping = zeta
-    s.mu_matrix = np.zeros((2, 2))
+    s.set(contact_damping=zeta, mu_matrix=np.zeros((2, 2)))
     v = np.zeros_like(x)
     v[2:] = [0.0, -v0]
     dissipated = 0.0
@@ -1054,15 +929,14 @@ def test_contact_damping_of_a_heavy_node_on_a_light_segment_uses_the_pair_mass(h
     )
     s = Scene(x, seg, np.array([0, 0, 1, 1]), k=k, kt=1e4, capture=0.02, skin=0.01)
     s.mass = np.array([m, m, big, m])
-    s.damping = zeta
-    s.mu_matrix = np.zeros((2, 2))
+    s.set(contact_damping=zeta, mu_matrix=np.zeros((2, 2)))
     v = np.zeros_like(x)
     v[2, 1] = -v0
     mass = s.mass[:, None]
     ke0 = 0.5 * float(np.sum(mass * v ** 2))
     dissipated = 0.0
     for _ in range(4000):
-        if C.needs_rebuild(x, s.work.x_ref, s.work.slave_nodes, s.work.meta, s.skin):
+        if C.needs_rebuild(x, s.cd):
             s.build()
         f, _, _ = s.forces(v, dt)
         dissipated += s.energies[2]

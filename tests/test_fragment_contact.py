@@ -38,21 +38,14 @@ def patch_with_pressed_face(delta=1e-3):
     return mesh, x, e
 
 
-def contact_data(mesh, x):
-    n = mesh.n_nodes
-    seg = C.particle_segments(mesh)
-    work = C.allocate_pair_work(n, seg.n)
+def patch_contact(mesh, x):
+    """The patch's contact: its faces (all intact), the cohesive k_n as pressure penalty."""
     on, mu = C.default_class_tables(0.5)
-    cd = stepping.ContactData(
-        np.zeros(0, np.int64), np.zeros(n), np.zeros(n), np.zeros(n), np.full(n, K_N),
-        np.zeros(n), np.zeros(n), np.ones(n), np.full(n, 0.5), np.zeros(n),
-        np.zeros((n, 2)), np.zeros((n, 2)), seg.nodes, seg.active(), seg.excl, seg.cls,
-        seg.cohesive, np.ones(n, np.int64), on, mu, np.arange(n, dtype=np.int64),
-        np.full((n, 2), -1, np.int64), np.ones(mesh.n_cohesive, np.bool_), 0.03, 0.005,
-        0.02, 0.0, work.node_mark, work.cell_start, work.cell_fill, work.cell_items,
-        work.seg_list, work.seg_geom, work.node_normal, work.slave_nodes, work.pair_ptr,
-        work.pair_seg, work.x_ref, work.meta, work.fmeta, np.full((n, 2), -2.0),
-        np.ones((2, 2)), np.zeros(n), 0.0,
+    cd = C.contact_data(
+        node_class=np.ones(mesh.n_nodes, np.int64), segments=C.particle_segments(mesh),
+        contact_on=on, mu_matrix=mu, capture=0.03, ext_tol=0.005, skin=0.02,
+        n_cohesive=mesh.n_cohesive, coef_seg=np.full(mesh.n_nodes, K_N),
+        mu_node=np.full(mesh.n_nodes, 0.5),
     )
     stepping.refresh_surfaces(x, mesh.cohesive, np.zeros(mesh.n_cohesive, np.bool_), cd, K_N, 1.0)
     return cd
@@ -61,20 +54,14 @@ def contact_data(mesh, x):
 def contact_force(cd, x):
     f = np.zeros_like(x)
     pen, n, _, e_pen, _, _ = C.segment_contact_step(
-        x, np.zeros_like(x), 1e-9, cd.seg_nodes, cd.seg_active, cd.seg_excl, cd.seg_class,
-        cd.node_class, cd.contact_on, cd.mu_matrix, cd.k_class, cd.glue, cd.k_seg, cd.kt_seg,
-        cd.k_scale, cd.capture, cd.ext_tol, cd.skin, 0.0, True, cd.node_mark,
-        cd.cell_start, cd.cell_fill, cd.cell_items, cd.seg_list, cd.seg_geom,
-        cd.node_normal, cd.slave_nodes, cd.pair_ptr, cd.pair_seg, cd.x_ref, cd.meta,
-        cd.fmeta, cd.slip_seg, f, cd.pen_off, cd.kt_used, np.ones(x.shape[0]),
-        cd.contact_damping)
+        x, np.zeros_like(x), 1e-9, cd, True, f, np.ones(x.shape[0]))
     return f, pen, n, e_pen
 
 
 @pytest.mark.parametrize("delta", [2e-4, 1e-3])
 def test_face_deleted_under_compression_keeps_its_load_and_energy(delta):
     mesh, x, e = patch_with_pressed_face(delta)
-    cd = contact_data(mesh, x)
+    cd = patch_contact(mesh, x)
     f0, _, n0, _ = contact_force(cd, x)
     assert n0 == 0  # intact: no contact anywhere
     c = mesh.cohesive[e]

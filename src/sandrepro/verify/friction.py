@@ -37,7 +37,6 @@ Units: mm, N, MPa, t, s; energy mJ. Plane strain, thickness 1 mm (forces per mm)
 
 from __future__ import annotations
 
-import inspect
 import math
 
 import numpy as np
@@ -184,18 +183,15 @@ def sliding_friction(mu: float = 0.5, reference_mu: float | None = None,
     ])
     node_class = np.zeros(n, np.int64)
     node_class[blk] = ct.CLASS_PARTICLE
-    contact_on = np.array([[False, True], [True, False]])
-    mu_matrix = np.array([[0.0, mu], [mu, 0.0]])
-    active = seg.active()
-    glue = np.full((n, 2), -1, np.int64)
     l_trib = np.zeros(n)
-    ct.tributary_lengths(nodes, seg.nodes, active, l_trib)
+    ct.tributary_lengths(nodes, seg.nodes, seg.active(), l_trib)
     k_node = penalty * l_trib
-    kt_node = k_node.copy()
-    k_scale = np.ones(n)
-    work = ct.allocate_pair_work(n, seg.n)
-    slip = np.zeros((n, 2))
-    pen_off = np.full((n, 2), -2.0)
+    cd = ct.contact_data(
+        node_class=node_class, segments=seg, contact_on=np.array([[False, True], [True, False]]),
+        mu_matrix=np.array([[0.0, mu], [mu, 0.0]]), capture=capture, ext_tol=ext_tol, skin=skin,
+        k_seg=k_node, kt_seg=k_node,
+    )
+    unit_mass = np.ones(n)  # no contact damping: the masses do not enter
     # ---- increment: bulk and contact springs (a node may carry up to three) in square
     probe = ex.Solver(model)
     sel = k_node > 0
@@ -218,27 +214,6 @@ def sliding_friction(mu: float = 0.5, reference_mu: float | None = None,
     pen_meas = 0.0
     rebuild = True
 
-    # the kernel's arguments by name (its list grows: class-pair penalty factors, the
-    # stick stiffness in use), so the case follows the kernel it verifies
-    values = {
-        "x": x, "v": v, "dt": dt, "seg_nodes": seg.nodes, "seg_active": active,
-        "seg_excl": seg.excl, "seg_class": seg.cls, "node_class": node_class,
-        "contact_on": contact_on, "mu_matrix": mu_matrix, "k_class": np.ones((2, 2)),
-        "glue": glue, "k_node": k_node, "kt_node": kt_node, "k_scale": k_scale,
-        "capture": capture, "ext_tol": ext_tol, "skin": skin, "cell_size": 0.0,
-        "slip": slip, "force": fc, "pen_off": pen_off, "kt_used": np.zeros(n),
-        "mass": np.ones(n), "damping_ratio": 0.0,
-        **{name: getattr(work, name) for name in (
-            "node_mark", "cell_start", "cell_fill", "cell_items", "seg_list", "seg_geom",
-            "node_normal", "slave_nodes", "pair_ptr", "pair_seg", "x_ref", "meta", "fmeta")},
-    }
-    arg_names = list(inspect.signature(ct.segment_contact_step.py_func).parameters)
-
-    def contact(force_rebuild):
-        values["force_rebuild"] = force_rebuild
-        values["pair_seg"] = work.pair_seg  # grown on overflow
-        return ct.segment_contact_step(*[values[name] for name in arg_names])
-
     for _ in range(n_steps):
         t0 = float(acc[ex.ACC_TIME])
         t1 = t0 + dt
@@ -249,10 +224,10 @@ def sliding_friction(mu: float = 0.5, reference_mu: float | None = None,
         acc[ex.ACC_TIME] = t1
         acc[ex.ACC_E_VISC] += ex._forces(sv.bulk, sv.coh, sv.pl, arrays, acc, dt)
         fc[:] = 0.0
-        pen, n_c, _, _, _, d_fric = contact(rebuild)
+        pen, n_c, _, _, _, d_fric = ct.segment_contact_step(x, v, dt, cd, rebuild, fc, unit_mass)
         if n_c < 0:  # pair list too short: grow it and redo the contact of this step
-            work.grow_pairs(-n_c)
-            pen, n_c, _, _, _, d_fric = contact(True)
+            cd = ct.grow_pair_list(cd, -n_c)
+            pen, n_c, _, _, _, d_fric = ct.segment_contact_step(x, v, dt, cd, True, fc, unit_mass)
         rebuild = False
         f += fc
         f[top, 1] += ex.smooth_step(t1, load_time)[0] * load_y

@@ -21,12 +21,12 @@ def triangle_fragments(n_triangles, cohesive_triangles, alive):
     parent = np.arange(n_triangles)
     for e in range(cohesive_triangles.shape[0]):
         if alive[e]:
-            ct._union(parent, cohesive_triangles[e, 0], cohesive_triangles[e, 1])
+            ct.join_sets(parent, cohesive_triangles[e, 0], cohesive_triangles[e, 1])
     labels = np.full(n_triangles, -1, np.int64)
     root_label = np.full(n_triangles, -1, np.int64)
     n = 0
     for t in range(n_triangles):
-        r = ct._find(parent, t)
+        r = ct.find_root(parent, t)
         if root_label[r] < 0:
             root_label[r] = n
             n += 1

@@ -17,7 +17,7 @@ from sandrepro.config import Case, get_case
 from sandrepro.geometry.case_layout import case_particle_mesh, rail_mesh
 from sandrepro.materials.traction_separation import params_array
 from sandrepro.solver import explicit as ex
-from sandrepro.wheel_rail.stepping import W_SIZE, W_Y, ContactData, WheelParams, refresh_surfaces
+from sandrepro.wheel_rail.stepping import W_SIZE, W_Y, WheelParams, refresh_surfaces
 
 #: Cohesive-law keys of the config, in the kernel's order.
 COHESIVE_KEYS = ("k_n", "k_s", "N_max", "S_max", "G_n", "G_s", "eta")
@@ -47,7 +47,7 @@ class WheelRailSetup:
     n_rail_nodes, n_rail_triangles : sizes of the rail part.
     particle_triangles : (m_p, 3) particle triangles in global node numbers.
     particle_cohesive : number of cohesive elements.
-    wp : :data:`WheelParams`; cd : :data:`ContactData`.
+    wp : :data:`WheelParams`; cd : :data:`sandrepro.contact.ContactData`.
     rail_top_nodes : global indices of the rail top nodes, sorted by x.
     added_mass_percent : mass added by mass scaling, % of the model mass.
     """
@@ -190,7 +190,6 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     mu_node[nr:] = float(config["friction"]["particle"])
     mu_node[:nr] = float(config["friction"].get("wheel_rail", 0.0))
     wheel_nodes = np.concatenate([rail.top_nodes, np.arange(nr, n)]).astype(np.int64)
-    work = ct.allocate_pair_work(n, seg.n)
     capture = float(sim["contact_capture"])
     skin = float(sim["contact_skin"])
     ext_tol = float(sim.get("contact_ext_tol", 0.25 * h_ref))
@@ -203,16 +202,11 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     # which the fragment penalty k_n would let sink half an element deep
     k_class = np.ones((2, 2))
     k_class[ct.CLASS_PARTICLE, ct.CLASS_RAIL] = float(coef[-1]) / float(coef_seg[-1])
-    cd = ContactData(
-        wheel_nodes, coef * l_max, np.zeros(n), np.zeros(n), coef_seg, np.zeros(n), np.zeros(n),
-        np.ones(n), mu_node, np.zeros(n), np.zeros((n, 2)),
-        np.zeros((n, 2)), seg.nodes, seg.active(), seg.excl, seg.cls, seg.cohesive,
-        node_class, contact_on, mu_matrix, np.arange(n, dtype=np.int64),
-        np.full((n, 2), -1, np.int64), np.ones(coh.shape[0], np.bool_), capture, ext_tol, skin, 0.0,
-        work.node_mark, work.cell_start, work.cell_fill, work.cell_items, work.seg_list,
-        work.seg_geom, work.node_normal, work.slave_nodes, work.pair_ptr, work.pair_seg,
-        work.x_ref, work.meta, work.fmeta, np.full((n, 2), -2.0), k_class, np.zeros(n),
-        zeta,
+    cd = ct.contact_data(
+        node_class=node_class, segments=seg, contact_on=contact_on, mu_matrix=mu_matrix,
+        capture=capture, ext_tol=ext_tol, skin=skin, n_cohesive=coh.shape[0], k_class=k_class,
+        wheel_nodes=wheel_nodes, coef_node=coef * l_max, mu_node=mu_node, coef_seg=coef_seg,
+        damping_ratio=zeta,
     )
     refresh_surfaces(nodes, coh_conn, np.zeros(coh.shape[0], np.bool_), cd)
     w = config["wheel"]

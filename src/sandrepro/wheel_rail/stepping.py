@@ -39,17 +39,6 @@ WheelParams = namedtuple(
 )
 
 
-ContactData = namedtuple(
-    "ContactData",
-    "wheel_nodes coef_node k_node kt_node coef_seg k_seg kt_seg k_scale mu_node l_trib slip_wheel "
-    "slip_seg "
-    "seg_nodes seg_active seg_excl seg_class seg_cohesive node_class contact_on mu_matrix "
-    "node_group glue coh_alive capture ext_tol skin cell_size "
-    "node_mark cell_start cell_fill cell_items seg_list seg_geom node_normal slave_nodes "
-    "pair_ptr pair_seg x_ref meta fmeta pen_off k_class kt_used contact_damping",
-)
-
-
 @numba.njit(cache=True)
 def wheel_kinematics(t, wp):
     """Travel s (mm), speed v_x (mm/s), rotation (rad), angular speed (rad/s) at time t (s)."""
@@ -159,18 +148,11 @@ def finish_step(dt, st, acc, ws, wp, cd, mass):
     rebuild = ws[W_P_REBUILD] > 0.0
     # node-to-segment first: on overflow nothing has been added yet
     pen_s, n_s, rebuilt, e_ps, e_ss, d_s = ct.segment_contact_step(
-        st.x, st.v, dt, cd.seg_nodes, cd.seg_active, cd.seg_excl, cd.seg_class,
-        cd.node_class, cd.contact_on, cd.mu_matrix, cd.k_class, cd.glue, cd.k_seg, cd.kt_seg,
-        cd.k_scale,
-        cd.capture, cd.ext_tol, cd.skin, cd.cell_size, rebuild, cd.node_mark,
-        cd.cell_start, cd.cell_fill, cd.cell_items, cd.seg_list, cd.seg_geom,
-        cd.node_normal, cd.slave_nodes, cd.pair_ptr, cd.pair_seg, cd.x_ref, cd.meta,
-        cd.fmeta, cd.slip_seg, st.f, cd.pen_off, cd.kt_used, mass, cd.contact_damping)
+        st.x, st.v, dt, cd, rebuild, st.f, mass)
     if n_s < 0:
         return n_s
     pen_w, n_w, e_pw, e_sw, d_w = ct.wheel_contact_forces(
-        st.x, st.v, cd.wheel_nodes, centre, wp.radius, wvel, ws[W_OMEGA], cd.k_node,
-        cd.kt_node, cd.mu_node, cd.slip_wheel, dt, st.f, wf, mass, cd.contact_damping)
+        st.x, st.v, dt, cd, centre, wp.radius, wvel, ws[W_OMEGA], st.f, wf, mass)
     if acc[ex.ACC_TIME] <= wp.preload_time:
         c = wp.damping
         e = 0.0

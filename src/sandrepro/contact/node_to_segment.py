@@ -1,0 +1,484 @@
+"""Narrow phase of the node-to-segment contact: penalty forces with Coulomb friction.
+
+Two-pass node-to-segment penalty between deformable surfaces (particle-rail,
+particle-particle, fragment-fragment) over the candidate pairs of the broad phase
+(:mod:`sandrepro.contact.broad_phase`). :func:`segment_contact_step` does
+check-rebuild-forces in one call, once per explicit time step; the kernels *add* nodal
+forces to a preallocated ``force`` array (no allocation, no Python objects).
+
+Units: mm, N, MPa, t, s; energy mJ. Plane strain, out-of-plane thickness 1 mm: every force
+is per mm of thickness, a penalty stiffness in N/mm is force per mm of penetration of one
+node.
+
+Sign conventions
+----------------
+* Gap ``g``: signed distance, positive when separated, negative when penetrating.
+  Penetration is ``-g``.
+* Segment ``a -> b``: unit tangent ``e = (x_b - x_a) / L``, outward normal
+  ``n = (e_y, -e_x)`` (the solid lies on the left of ``a -> b``).
+* Forces in ``force`` are forces *on the nodes*.
+* Friction: :mod:`sandrepro.contact.friction`, with the relative velocity of the node
+  with respect to the segment.
+
+Which pairs count
+-----------------
+Besides the exclusions of the broad phase (class switch, inactive faces, own triangle and
+direct glue partners), a candidate is only taken when the node is behind the segment by at
+most ``capture``, projects within ``ext_tol`` of its extent, the two surfaces face each
+other (slave normal against segment normal) and the node is farther from the opposite
+vertex of the segment's triangle than its depth (:func:`segment_contact_forces`). The faces
+of a deleted cohesive element therefore contact at once, even while their vertices are
+still glued round the vertex fans.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+from sandrepro.contact.broad_phase import (
+    FMETA_OVERLAP_PARTICLE,
+    FMETA_OVERLAP_RAIL,
+    FMETA_PEN_PARTICLE,
+    FMETA_PEN_RAIL,
+    META_N_ACTIVE_SEG,
+    META_N_BUILDS,
+    META_N_SLAVES,
+    build_pairs,
+    needs_rebuild,
+    segment_geometry,
+    slave_normals,
+)
+from sandrepro.contact.friction import coulomb_return_map, release_stick
+from sandrepro.contact.surfaces import CLASS_RAIL
+
+#: Depth, as a share of the capture depth, up to which a node-to-segment contact picked
+#: up by a node that was out of contact acts at once; the excess becomes the node's
+#: penetration offset (``pen_off``, :func:`segment_contact_forces`).
+PICKUP_ALLOWANCE = 0.1
+
+
+# ------------------------------------------------------------------ candidate choice
+@numba.njit(cache=True)
+def capture_depth2(capture, last):
+    """Squared capture depth (mm^2) of a slave whose last penetration was ``last`` (mm).
+
+    A node in contact at the last call (``last > -1``) is followed below the capture depth
+    as long as its penetration grows by at most the pick-up allowance per call: dropping a
+    loaded contact there releases its load (and energy) at once.
+    """
+    capi2 = capture * capture
+    if last > -1.0:
+        capi = max(capture, last + PICKUP_ALLOWANCE * capture)
+        capi2 = capi * capi
+    return capi2
+
+
+@numba.njit(cache=True)
+def nearest_master(cd, k, px, py, mx, my, capi2, tol2):
+    """The segment slave ``k`` (at ``(px, py)``, normal ``(mx, my)``) contacts, or -1.
+
+    Rail segments rank first, then the nearest accepted candidate wins. Returns the
+    segment and its squared length ``|t|^2`` (mm^2). The selection runs without
+    data-dependent branches: ``cross = g L``, ``dot`` along ``L``, distances ``num / l2``
+    compared by cross-multiplication.
+    """
+    seg_geom = cd.seg_geom
+    best = -1
+    best_num = 1.0
+    best_l2 = 0.0
+    best_rank = -1.0
+    for q in range(cd.pair_ptr[k], cd.pair_ptr[k + 1]):
+        s = cd.pair_seg[q]
+        rank = 1.0 if cd.seg_class[s] == CLASS_RAIL else 0.0
+        dx = px - seg_geom[s, 0]
+        dy = py - seg_geom[s, 1]
+        tx = seg_geom[s, 2]
+        ty = seg_geom[s, 3]
+        l2 = seg_geom[s, 4]
+        vx = px - seg_geom[s, 5]
+        vy = py - seg_geom[s, 6]
+        cross = dx * ty - dy * tx
+        dot = dx * tx + dy * ty
+        over = min(dot, 0.0) + max(dot - l2, 0.0)
+        num = cross * cross + over * over
+        ok = (
+            (cross < 0.0)
+            & (cross * cross <= capi2 * l2)
+            & (over * over <= tol2 * l2)
+            & ((vx * vx + vy * vy) * l2 > cross * cross)
+            & ((mx * ty - my * tx <= 0.0) | (cd.seg_class[s] == CLASS_RAIL))
+            & ((rank > best_rank) | ((rank == best_rank) & (num * best_l2 < best_num * l2)))
+        )
+        best = s if ok else best
+        best_num = num if ok else best_num
+        best_l2 = l2 if ok else best_l2
+        best_rank = rank if ok else best_rank
+    return best, best_l2
+
+
+@numba.njit(cache=True)
+def release_slave(cd, i, d_fric):
+    """Slave ``i`` is out of contact: release its stick, reset its state; returns ``d_fric``.
+
+    The stick energy it held (mJ) is added to ``d_fric``; ``k_scale`` goes back to 1 and
+    ``pen_off`` to ``[0, -1]`` (out of contact at the last call).
+    """
+    if cd.slip_seg[i, 0] != 0.0 or cd.slip_seg[i, 1] != 0.0:
+        d_fric += release_stick(cd.slip_seg, i, cd.kt_used[i])
+    cd.kt_used[i] = 0.0
+    cd.k_scale[i] = 1.0
+    cd.pen_off[i, 0] = 0.0
+    cd.pen_off[i, 1] = -1.0
+    return d_fric
+
+
+# ------------------------------------------------------------------ one contact pair
+@numba.njit(cache=True)
+def pair_frame(seg_geom, s, l2, px, py):
+    """Frame of the node ``(px, py)`` on segment ``s`` (squared length ``l2``, mm^2).
+
+    Returns ``1 / L`` (1/mm), the unit tangent ``ex, ey``, ``d = p - x_a`` (mm), the
+    penetration ``-g`` (mm) and the projection ``xi`` clamped to [0, 1].
+    """
+    seg_len = math.sqrt(l2)
+    inv_l = 1.0 / seg_len
+    ex = seg_geom[s, 2] * inv_l
+    ey = seg_geom[s, 3] * inv_l
+    nx = ey
+    ny = -ex
+    dx = px - seg_geom[s, 0]
+    dy = py - seg_geom[s, 1]
+    pen = -(dx * nx + dy * ny)
+    xi = (dx * ex + dy * ey) * inv_l
+    if xi < 0.0:
+        xi = 0.0
+    elif xi > 1.0:
+        xi = 1.0
+    return inv_l, ex, ey, dx, dy, pen, xi
+
+
+@numba.njit(cache=True)
+def penetration_offset(pen_off, i, pen, last, capture):
+    """Penetration offset (mm) of slave ``i`` at penetration ``pen`` (last one ``last``).
+
+    No energy is created by a contact picked up deep or by a jump of the gap (the nearest
+    segment or a candidate rule switching): a jump beyond ``PICKUP_ALLOWANCE * capture``
+    goes into the offset; the offset stays within ``[0, pen]``. ``last <= -2``: the
+    contact is taken as it is (initial state, freshly deleted faces).
+    """
+    if last <= -2.0:
+        off = 0.0
+    else:
+        off = pen_off[i, 0] if last > -1.0 else 0.0
+        jump = pen - (last if last > -1.0 else 0.0)
+        if jump > PICKUP_ALLOWANCE * capture:
+            off += jump
+        off = min(max(off, 0.0), pen)
+    return off
+
+
+@numba.njit(cache=True)
+def pair_stiffness(cd, i, s):
+    """Normal penalty and stick stiffness (N/mm) of slave ``i`` on segment ``s``.
+
+    The class-pair factor ``k_class``; the hand-over softening ``k_scale`` concerns faces
+    of one body class only.
+    """
+    scale = cd.k_class[cd.node_class[i], cd.seg_class[s]]
+    if cd.node_class[i] == cd.seg_class[s]:
+        scale *= cd.k_scale[i]
+    return cd.k_seg[i] * scale, cd.kt_seg[i] * scale
+
+
+@numba.njit(cache=True)
+def pair_damping(v, mass, i, a, b, na, nb, ex, ey, nx, ny, kn_i, fn, damping_ratio):
+    """Relative velocity of slave ``i`` to ``N_a v_a + N_b v_b`` and the contact damping.
+
+    Returns its tangential and normal parts ``w_t, w_n`` (mm/s) and the damping force
+    ``f_d`` (N), critical for the pair: the mass the relative normal velocity sees,
+    ``1 / m = 1 / m_i + N_a^2 / m_a + N_b^2 / m_b`` (a heavy rail node pressing a light
+    fragment corner: with ``m_i`` alone the damper outran the increment); ``f_d >= -f_n``.
+    """
+    wx = v[i, 0] - na * v[a, 0] - nb * v[b, 0]
+    wy = v[i, 1] - na * v[a, 1] - nb * v[b, 1]
+    wt = wx * ex + wy * ey
+    wn = wx * nx + wy * ny
+    inv_m = 1.0 / mass[i] + na * na / mass[a] + nb * nb / mass[b]
+    fd = -2.0 * damping_ratio * math.sqrt(kn_i / inv_m) * wn
+    fd = max(fd, -fn)
+    return wt, wn, fd
+
+
+@numba.njit(cache=True)
+def carry_stick_history(sx, sy, k_old, kt_i, d_fric):
+    """The stick history ``(sx, sy)`` (N) carried from stick stiffness ``k_old`` to ``kt_i``.
+
+    It must not gain energy (another master class, the hand-over softening): onto a softer
+    spring the force is scaled to keep ``|s|^2 / (2 k_t)``; onto a stiffer one it is kept
+    and the energy the stiffer spring no longer holds is added to ``d_fric`` (mJ).
+    Returns ``sx, sy, d_fric``.
+    """
+    if k_old > 0.0 and kt_i > 0.0 and kt_i != k_old and (sx != 0.0 or sy != 0.0):
+        if kt_i < k_old:
+            r = math.sqrt(kt_i / k_old)
+            sx *= r
+            sy *= r
+        else:
+            d_fric += 0.5 * (sx * sx + sy * sy) * (1.0 / k_old - 1.0 / kt_i)
+    return sx, sy, d_fric
+
+
+@numba.njit(cache=True)
+def add_pair_force(force, i, a, b, fx, fy, na, nb, couple, nx, ny):
+    """Add ``f`` on slave ``i`` and ``-N_a f - c n``, ``-N_b f + c n`` on ``a``, ``b`` (N)."""
+    force[i, 0] += fx
+    force[i, 1] += fy
+    force[a, 0] += -na * fx - couple * nx
+    force[a, 1] += -na * fy - couple * ny
+    force[b, 0] += -nb * fx + couple * nx
+    force[b, 1] += -nb * fy + couple * ny
+
+
+@numba.njit(cache=True)
+def slave_contact_force(x, v, dt, cd, force, mass, i, s, l2, last, e_pen, e_stick, d_fric):
+    """Penalty, damping and friction force of slave ``i`` on segment ``s``, added to ``force``.
+
+    Updates the slave's ``pen_off``, ``kt_used`` and ``slip_seg``. Returns its penetration
+    (mm) and the running ``e_pen``, ``e_stick``, ``d_fric`` (mJ) with its share added.
+    """
+    a = cd.seg_nodes[s, 0]
+    b = cd.seg_nodes[s, 1]
+    px = x[i, 0]
+    py = x[i, 1]
+    inv_l, ex, ey, dx, dy, pen, xi = pair_frame(cd.seg_geom, s, l2, px, py)
+    nx = ey
+    ny = -ex
+    na = 1.0 - xi
+    nb = xi
+    off = penetration_offset(cd.pen_off, i, pen, last, cd.capture)
+    pen_e = pen - off
+    kn_i, kt_i = pair_stiffness(cd, i, s)
+    cd.pen_off[i, 0] = off
+    cd.pen_off[i, 1] = pen
+    fn = kn_i * pen_e
+    wt, wn, fd = pair_damping(v, mass, i, a, b, na, nb, ex, ey, nx, ny, kn_i, fn,
+                              cd.contact_damping)
+    d_fric -= fd * wn * dt
+    sx, sy, d_fric = carry_stick_history(cd.slip_seg[i, 0], cd.slip_seg[i, 1], cd.kt_used[i],
+                                         kt_i, d_fric)
+    ft, es, df = coulomb_return_map(
+        sx, sy, ex, ey, wt * dt, kt_i, cd.mu_matrix[cd.node_class[i], cd.seg_class[s]] * fn
+    )
+    cd.kt_used[i] = kt_i
+    e_pen += 0.5 * fn * pen_e
+    e_stick += es
+    d_fric += df
+    cd.slip_seg[i, 0] = ft * ex
+    cd.slip_seg[i, 1] = ft * ey
+    fx = (fn + fd) * nx + ft * ex
+    fy = (fn + fd) * ny + ft * ey
+    # Lever of the node about the interpolated point p = a + xi t.
+    lx = dx - xi * cd.seg_geom[s, 2]
+    ly = dy - xi * cd.seg_geom[s, 3]
+    couple = (lx * fy - ly * fx) * inv_l
+    add_pair_force(force, i, a, b, fx, fy, na, nb, couple, nx, ny)
+    return pen, e_pen, e_stick, d_fric
+
+
+@numba.njit(cache=True)
+def overlap_depth(x, cd, s, px, py, pen):
+    """How far the node ``(px, py)`` at penetration ``pen`` is inside segment ``s``'s body, mm.
+
+    Inside the owner triangle of a fragment face: the least inward distance to its three
+    edges (the solid on the left as for ``a -> b``), zero outside; the penetration for a
+    rail face (a half-space) or a face without a triangle.
+    """
+    ov = pen
+    c = cd.seg_excl[s, 2]
+    if cd.seg_class[s] != CLASS_RAIL and c >= 0:
+        ax = cd.seg_geom[s, 0]
+        ay = cd.seg_geom[s, 1]
+        bx = ax + cd.seg_geom[s, 2]
+        by = ay + cd.seg_geom[s, 3]
+        ux = x[c, 0] - bx
+        uy = x[c, 1] - by
+        u2 = ux * ux + uy * uy
+        if u2 > 0.0:  # a collapsed edge tells nothing
+            ov = min(ov, (ux * (py - by) - uy * (px - bx)) / math.sqrt(u2))
+        ux = ax - x[c, 0]
+        uy = ay - x[c, 1]
+        u2 = ux * ux + uy * uy
+        if u2 > 0.0:
+            ov = min(ov, (ux * (py - x[c, 1]) - uy * (px - x[c, 0])) / math.sqrt(u2))
+    return max(ov, 0.0)
+
+
+# ------------------------------------------------------------------ kernels
+@numba.njit(cache=True)
+def segment_contact_forces(x, v, dt, cd, force, mass):
+    """Node-to-segment penalty forces with Coulomb friction over the stored pairs.
+
+    Parameters
+    ----------
+    x, v : (n_nodes, 2) float64
+        Positions (mm) and velocities (mm/s).
+    dt : float
+        Time increment, s.
+    cd : :class:`~sandrepro.contact.setup.ContactData`
+        The surfaces and the pairs of the last build (:func:`build_pairs`); ``seg_geom``
+        and ``node_normal`` are refreshed here for the current ``x``. Per slave node it
+        reads ``k_seg``, ``kt_seg`` (normal penalty and stick stiffness, N/mm), scaled by
+        ``k_class[node_class, seg_class]`` (a stiffer penalty against the rail than between
+        fragments) and, for pairs of one class only, by ``k_scale`` (the hand-over
+        softening of freshly deleted faces); the friction coefficient is
+        ``mu_matrix[node_class, seg_class]``. It reads and updates ``slip_seg`` (the
+        tangential force history, N), ``pen_off`` and ``kt_used`` (below), and sets
+        ``fmeta[FMETA_PEN_RAIL]``, ``fmeta[FMETA_PEN_PARTICLE]`` to the deepest penetration
+        of this call between classes and within one class (mm) and
+        ``fmeta[FMETA_OVERLAP_RAIL]``, ``fmeta[FMETA_OVERLAP_PARTICLE]`` to the deepest
+        overlap (:func:`overlap_depth`, mm). The penetration is the distance behind the
+        face's line; a node in the notch between two fragments, behind a face's line but
+        past its end (``ext_tol``), has a penetration and no overlap.
+    force : (n_nodes, 2) float64
+        Nodal forces, N; contact forces are *added*.
+    mass : (n_nodes,) float64
+        Nodal masses, t: the contact damping ``c = 2 zeta sqrt(k m_pair)`` with
+        ``zeta = cd.contact_damping`` acts on the normal velocity relative to the segment
+        (:func:`pair_damping`); its dissipation is in ``d_friction``.
+
+    Returns
+    -------
+    max_penetration : float
+        Largest ``-g`` over the active contacts, mm (0 if none).
+    n_active : int
+        Number of slave nodes in contact.
+    e_penalty, e_stick, d_friction : float
+        Penalty and stick energies (state functions) and the friction dissipation
+        of this call, mJ, as in :func:`~sandrepro.contact.wheel.wheel_contact_forces`.
+
+    Notes
+    -----
+    ``capture`` is the deepest penetration taken as contact, mm (deeper ones are ignored,
+    which keeps a node from grabbing the far face of a thin fragment); a node in contact at
+    the last call (``pen_off[i, 1] > -1``) is followed deeper, down to its last
+    penetration plus ``PICKUP_ALLOWANCE * capture`` (:func:`capture_depth2`). ``ext_tol``
+    (mm) lets the projection fall that far beyond either end of the segment.
+
+    ``pen_off[i] = [offset, last penetration]`` (mm): the penalty acts on
+    ``pen - offset``. Last penetration ``-1``: out of contact at the last call; ``<= -2``:
+    take the contact as it is (no offset; the initial state, and what
+    :func:`wheel_rail.refresh_surfaces` sets on the copies of a freshly deleted element,
+    whose faces must carry its compression at once). When the penetration grows by more
+    than ``PICKUP_ALLOWANCE * capture`` in one call (a contact picked up deep by a node
+    that had passed beyond the capture depth, or the nearest segment or a candidate rule
+    switching to a much deeper gap), the jump is added to the offset, so the force and
+    the penalty energy stay continuous and no energy is created; the offset never exceeds
+    the penetration (``min(offset, pen)``, applied where the force is zero, does no work),
+    so it goes away as the node moves out (:func:`penetration_offset`).
+
+    ``kt_used`` is the stick stiffness each slave node had at its last contact, N/mm: the
+    stick energy released when the node leaves is ``|f_t|^2 / (2 kt_used)``. When a node's
+    stick stiffness changes between calls (another master class, the hand-over softening),
+    its force history is scaled by ``sqrt(k_new / k_old)`` onto a softer spring (same stick
+    energy) and kept onto a stiffer one (the energy it no longer holds is booked as
+    dissipated, :func:`carry_stick_history`): with the history kept as it was, a switch from
+    the rail (20 x) to a freshly deleted face (k_scale down to a few %) booked
+    |f_t|^2 / (2 k_new), up to hundreds of times the stored energy, as friction
+    dissipation (a 2 mm crushing run: 2,800 mJ within 1 mm of travel, balance error
+    0.02 -> 0.19).
+
+    A candidate counts when ``-capture <= g < 0``, its projection is within
+    ``ext_tol`` of the extent, the two surfaces face each other
+    (``m_i . n_s <= 0`` with ``m_i`` the slave normal, :func:`slave_normals`) and
+    the node is farther from the owner triangle's opposite vertex ``c`` than its
+    depth ``|g|``; rail segments rank first among a slave's candidates (a fragment node
+    wedged between another fragment and the rail holds on to the rail, the contact whose
+    loss lets it sink through), then the nearest (smallest point-to-segment distance) is
+    taken (:func:`nearest_master`). Rail segments skip the facing test: the rail is a
+    half-space, and a fragment corner standing on it (its node normal pointing sideways)
+    must not sink in unresisted. The facing test rejects a node that lies behind the line
+    of a face turned away from it (a rail node under the corner of a fragment, behind the
+    fragment's steep side face but really under its bottom face). The opposite-vertex test
+    rejects the copy of a vertex left by a separated neighbour, which sits at the apex
+    ``c`` of a thin triangle and would otherwise read as the triangle's height deep behind
+    its base. With ``xi`` the projection clamped to [0, 1], ``N_a = 1 - xi``, ``N_b = xi``
+    and ``p = N_a x_a + N_b x_b``: the node gets ``f = k |g| n + f_t e``; the segment nodes
+    get ``-N_a f - c n`` and ``-N_b f + c n`` with ``c = ((x_i - p) x f) / L``, the couple
+    that makes the moments balance exactly (it vanishes for a frictionless contact inside
+    the extent). The friction uses the velocity relative to ``N_a v_a + N_b v_b``.
+    """
+    n_list = cd.meta[META_N_ACTIVE_SEG]
+    n_slaves = cd.meta[META_N_SLAVES]
+    segment_geometry(x, cd, n_list)
+    slave_normals(x, cd, n_list, n_slaves)
+    tol2 = cd.ext_tol * cd.ext_tol
+    max_pen = 0.0
+    n_active = 0
+    e_pen = 0.0
+    e_stick = 0.0
+    d_fric = 0.0
+    pen_same = 0.0
+    pen_cross = 0.0
+    ov_same = 0.0
+    ov_cross = 0.0
+    for k in range(n_slaves):
+        i = cd.slave_nodes[k]
+        px = x[i, 0]
+        py = x[i, 1]
+        last = cd.pen_off[i, 1]
+        s, l2 = nearest_master(cd, k, px, py, cd.node_normal[i, 0], cd.node_normal[i, 1],
+                               capture_depth2(cd.capture, last), tol2)
+        if s < 0:
+            d_fric = release_slave(cd, i, d_fric)
+            continue
+        pen, e_pen, e_stick, d_fric = slave_contact_force(
+            x, v, dt, cd, force, mass, i, s, l2, last, e_pen, e_stick, d_fric
+        )
+        n_active += 1
+        if pen > max_pen:
+            max_pen = pen
+        ov = overlap_depth(x, cd, s, px, py, pen)
+        if cd.node_class[i] == cd.seg_class[s]:
+            pen_same = max(pen_same, pen)
+            ov_same = max(ov_same, ov)
+        else:
+            pen_cross = max(pen_cross, pen)
+            ov_cross = max(ov_cross, ov)
+    cd.fmeta[FMETA_PEN_RAIL] = pen_cross
+    cd.fmeta[FMETA_PEN_PARTICLE] = pen_same
+    cd.fmeta[FMETA_OVERLAP_RAIL] = ov_cross
+    cd.fmeta[FMETA_OVERLAP_PARTICLE] = ov_same
+    return max_pen, n_active, e_pen, e_stick, d_fric
+
+
+@numba.njit(cache=True)
+def segment_contact_step(x, v, dt, cd, force_rebuild, force, mass):
+    """One step of node-to-segment contact: rebuild the pairs if needed, add the forces.
+
+    Arguments are those of :func:`build_pairs` and :func:`segment_contact_forces`;
+    ``force_rebuild`` (bool) forces a build (pass True after any change of
+    ``cd.seg_active`` or ``cd.glue``). The search radius is ``capture + ext_tol + skin``.
+
+    Returns
+    -------
+    max_penetration : float
+        mm; -1.0 when the pair array overflowed (nothing was added).
+    n : int
+        Contacts, or ``-n_needed`` pairs on overflow (grow ``pair_seg``,
+        :func:`~sandrepro.contact.broad_phase.grow_pair_list`, call again).
+    rebuilt : bool
+        Whether the pairs were rebuilt in this call.
+    e_penalty, e_stick, d_friction : float
+        As returned by :func:`segment_contact_forces`, mJ (0 on overflow).
+    """
+    rebuilt = False
+    if force_rebuild or needs_rebuild(x, cd):
+        n_pairs = build_pairs(x, cd)
+        rebuilt = True
+        if n_pairs < 0:
+            cd.meta[META_N_BUILDS] = 0  # forces the next call to build again
+            return -1.0, n_pairs, rebuilt, 0.0, 0.0, 0.0
+    max_pen, n_active, e_pen, e_stick, d_fric = segment_contact_forces(x, v, dt, cd, force, mass)
+    return max_pen, n_active, rebuilt, e_pen, e_stick, d_fric

@@ -1,0 +1,166 @@
+"""The contact object: every array the contact kernels read and write, built in one place.
+
+:data:`ContactData` is a flat named tuple (numba passes it to the kernels as one
+argument); :func:`contact_data` builds it by keyword for any model (the wheel-rail case,
+the verification cases, the tests). Units: mm, N, MPa, t, s.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+
+from sandrepro.contact.broad_phase import pair_work_arrays
+from sandrepro.contact.surfaces import Segments
+
+#: Every array (and the few numbers) of the contact of one model, n nodes.
+#:
+#: Wheel contact: ``wheel_nodes`` (nodes that may touch the wheel), ``coef_node`` (their
+#: fixed penalty, N/mm), ``k_node``, ``kt_node`` (penalty and stick stiffness in use,
+#: N/mm), ``mu_node`` (friction coefficient), ``slip_wheel`` (n, 2) (stick history, N).
+#:
+#: Node-to-segment penalty per slave node: ``coef_seg`` (pressure penalty, N/mm^3),
+#: ``k_seg``, ``kt_seg`` (penalty and stick stiffness, N/mm), ``k_scale`` (hand-over
+#: softening, <= 1), ``l_trib`` (tributary length, mm), ``kt_used`` (stick stiffness at the
+#: last contact, N/mm), ``pen_off`` (n, 2) (penetration offset and last penetration, mm),
+#: ``slip_seg`` (n, 2) (stick history, N).
+#:
+#: Surfaces (:class:`~sandrepro.contact.surfaces.Segments`): ``seg_nodes``,
+#: ``seg_active``, ``seg_excl``, ``seg_class``, ``seg_cohesive``, ``node_class``; class
+#: tables ``contact_on``, ``mu_matrix``, ``k_class`` (penalty factor per class pair); glue
+#: ``node_group`` (:func:`~sandrepro.contact.glue.glue_groups`), ``glue`` (direct partners,
+#: :func:`~sandrepro.contact.glue.glue_partners`), ``coh_alive`` (intact cohesive elements).
+#:
+#: Numbers: ``capture``, ``ext_tol``, ``skin``, ``cell_size`` (mm, 0: automatic) and
+#: ``contact_damping`` (fraction of critical).
+#:
+#: Pair list (:mod:`sandrepro.contact.broad_phase`): ``node_mark``, ``cell_start``,
+#: ``cell_fill``, ``cell_items``, ``seg_list``, ``seg_geom``, ``node_normal``,
+#: ``slave_nodes``, ``pair_ptr``, ``pair_seg``, ``x_ref``, ``meta``, ``fmeta``.
+ContactData = namedtuple(
+    "ContactData",
+    "wheel_nodes coef_node k_node kt_node mu_node slip_wheel "
+    "coef_seg k_seg kt_seg k_scale l_trib kt_used pen_off slip_seg "
+    "seg_nodes seg_active seg_excl seg_class seg_cohesive node_class "
+    "contact_on mu_matrix k_class node_group glue coh_alive "
+    "capture ext_tol skin cell_size contact_damping "
+    "node_mark cell_start cell_fill cell_items seg_list seg_geom node_normal slave_nodes "
+    "pair_ptr pair_seg x_ref meta fmeta",
+)
+
+
+def _per_node(values, n: int, fill: float = 0.0) -> np.ndarray:
+    """A float64 copy of ``values`` (n,), or ``fill`` everywhere when None."""
+    if values is None:
+        return np.full(n, fill)
+    return np.array(values, dtype=np.float64).reshape(n)
+
+
+def contact_data(
+    *,
+    node_class,
+    segments: Segments,
+    contact_on,
+    mu_matrix,
+    capture: float,
+    ext_tol: float,
+    skin: float,
+    n_cohesive: int = 0,
+    seg_active=None,
+    glue=None,
+    k_class=None,
+    wheel_nodes=None,
+    coef_node=None,
+    mu_node=None,
+    k_node=None,
+    kt_node=None,
+    coef_seg=None,
+    k_seg=None,
+    kt_seg=None,
+    damping_ratio: float = 0.0,
+    cell_size: float = 0.0,
+    pairs_per_node: int = 16,
+    items_per_segment: int = 16,
+    max_cells: int | None = None,
+) -> ContactData:
+    """The contact arrays of a model of ``len(node_class)`` nodes, in their initial state.
+
+    Parameters
+    ----------
+    node_class : (n,) int
+        Body class of each node (:data:`~sandrepro.contact.surfaces.CLASS_RAIL`, ...).
+    segments : Segments
+        The contact segments of all bodies (``Segments.empty()`` for the wheel alone).
+    contact_on, mu_matrix : (n_class, n_class) bool, float
+        Which classes contact and their friction coefficient, ``[node_class, seg_class]``.
+    capture, ext_tol, skin : float
+        mm: deepest penetration taken as contact, tolerance on a segment's extent, Verlet
+        skin of the pair list.
+    n_cohesive : int
+        Cohesive elements of the model (all intact).
+    seg_active : (n_seg,) bool, optional
+        Active segments (default ``segments.active()``: the outer surfaces).
+    glue : (n, 2) int, optional
+        Direct glue partners (default none, -1).
+    k_class : (n_class, n_class) float, optional
+        Penalty factor per class pair (default 1).
+    wheel_nodes : (m,) int, optional
+        Nodes that may touch the wheel (default none).
+    coef_node, mu_node, k_node, kt_node : (n,) float, optional
+        Wheel contact: fixed penalty (N/mm), friction coefficient, penalty and stick
+        stiffness in use (N/mm); default 0.
+    coef_seg, k_seg, kt_seg : (n,) float, optional
+        Node-to-segment: pressure penalty (N/mm^3), penalty and stick stiffness in use
+        (N/mm); default 0.
+    damping_ratio : float
+        Contact damping, a fraction of critical (wheel and segments).
+    cell_size : float
+        Cell size of the pair search, mm; 0 picks it at each build.
+    pairs_per_node, items_per_segment, max_cells : int
+        Sizes of the pair-list arrays
+        (:func:`~sandrepro.contact.broad_phase.pair_work_arrays`).
+
+    The stick histories are zero, ``k_scale`` is 1, ``pen_off`` is ``[-2, -2]`` (every
+    contact taken as it is at the first call), the glue groups are the nodes themselves.
+    """
+    node_class = np.array(node_class, dtype=np.int64)
+    n = node_class.shape[0]
+    contact_on = np.array(contact_on, dtype=np.bool_)
+    if seg_active is None:
+        seg_active = segments.active()
+    return ContactData(
+        wheel_nodes=np.array([] if wheel_nodes is None else wheel_nodes, dtype=np.int64),
+        coef_node=_per_node(coef_node, n),
+        k_node=_per_node(k_node, n),
+        kt_node=_per_node(kt_node, n),
+        mu_node=_per_node(mu_node, n),
+        slip_wheel=np.zeros((n, 2)),
+        coef_seg=_per_node(coef_seg, n),
+        k_seg=_per_node(k_seg, n),
+        kt_seg=_per_node(kt_seg, n),
+        k_scale=np.ones(n),
+        l_trib=np.zeros(n),
+        kt_used=np.zeros(n),
+        pen_off=np.full((n, 2), -2.0),
+        slip_seg=np.zeros((n, 2)),
+        seg_nodes=np.array(segments.nodes, dtype=np.int64),
+        seg_active=np.array(seg_active, dtype=np.bool_),
+        seg_excl=np.array(segments.excl, dtype=np.int64),
+        seg_class=np.array(segments.cls, dtype=np.int64),
+        seg_cohesive=np.array(segments.cohesive, dtype=np.int64),
+        node_class=node_class,
+        contact_on=contact_on,
+        mu_matrix=np.array(mu_matrix, dtype=np.float64),
+        k_class=(np.ones(contact_on.shape) if k_class is None
+                 else np.array(k_class, dtype=np.float64)),
+        node_group=np.arange(n, dtype=np.int64),
+        glue=(np.full((n, 2), -1, np.int64) if glue is None else np.array(glue, dtype=np.int64)),
+        coh_alive=np.ones(n_cohesive, np.bool_),
+        capture=float(capture),
+        ext_tol=float(ext_tol),
+        skin=float(skin),
+        cell_size=float(cell_size),
+        contact_damping=float(damping_ratio),
+        **pair_work_arrays(n, segments.n, pairs_per_node, items_per_segment, max_cells),
+    )
