@@ -48,38 +48,18 @@ class Scene:
     """A node-to-segment problem: positions, masses and its contact data, with build and
     force calls."""
 
-    def __init__(
-        self,
-        x,
-        seg: C.Segments,
-        node_class,
-        active=None,
-        group=None,
-        k=1.0e5,
-        kt=1.0e4,
-        capture=0.02,
-        ext_tol=0.005,
-        skin=0.01,
-        contact_on=ON,
-        mu_matrix=MU,
-        **options,
-    ):
+    def __init__(self, x, seg: C.Segments, node_class, active=None, group=None, k=1.0e5,
+                 kt=1.0e4, capture=0.02, ext_tol=0.005, skin=0.01, contact_on=ON, mu_matrix=MU,
+                 **options):
         self.x = np.ascontiguousarray(x, dtype=np.float64)
         n = self.x.shape[0]
         self.seg = seg
         self.cd = C.contact_data(
-            node_class=node_class,
-            segments=seg,
-            contact_on=contact_on,
-            mu_matrix=mu_matrix,
-            capture=capture,
-            ext_tol=ext_tol,
-            skin=skin,
+            node_class=node_class, segments=seg, contact_on=contact_on, mu_matrix=mu_matrix,
+            capture=capture, ext_tol=ext_tol, skin=skin,
             seg_active=np.ones(seg.n, np.bool_) if active is None else active,
             glue=group,  # direct glue partners (C.glue_partners), -1 where none
-            k_seg=np.full(n, float(k)),
-            kt_seg=np.full(n, float(kt)),
-            **options,
+            k_seg=np.full(n, float(k)), kt_seg=np.full(n, float(kt)), **options,
         )
         self.mass = np.ones(n)
 

@@ -347,6 +347,37 @@ def order_slaves_by_cell(x, cd, n_slaves, grid):
 
 
 @numba.njit(cache=True)
+def slave_candidates(x, cd, i, r2, grid, n_pairs, n_tests):
+    """Append the allowed segments of node ``i``'s cell within ``sqrt(r2)`` (mm) to the pairs.
+
+    ``n_pairs`` pairs are found so far (stored as far as ``cd.pair_seg`` reaches) and
+    ``n_tests`` distance tests done; returns both, updated.
+    """
+    seg_geom = cd.seg_geom
+    px = x[i, 0]
+    py = x[i, 1]
+    c = point_cell(px, py, grid)
+    for q in range(cd.cell_start[c], cd.cell_start[c + 1]):
+        s = cd.cell_items[q]
+        n_tests += 1
+        if not _within(
+            px - seg_geom[s, 0],
+            py - seg_geom[s, 1],
+            seg_geom[s, 2],
+            seg_geom[s, 3],
+            seg_geom[s, 4],
+            r2,
+        ):
+            continue
+        if not pair_allowed(i, s, cd):
+            continue
+        if n_pairs < cd.pair_seg.shape[0]:
+            cd.pair_seg[n_pairs] = s
+        n_pairs += 1
+    return n_pairs, n_tests
+
+
+@numba.njit(cache=True)
 def query_pairs(x, cd, n_slaves, radius, grid):
     """Every slave node tests the segments of its own cell; the pairs go to ``cd.pair_seg``.
 
@@ -354,32 +385,10 @@ def query_pairs(x, cd, n_slaves, radius, grid):
     distance tests done.
     """
     r2 = radius * radius
-    seg_geom = cd.seg_geom
-    max_pairs = cd.pair_seg.shape[0]
     n_pairs = 0
     n_tests = 0
     for k in range(n_slaves):
-        i = cd.slave_nodes[k]
-        px = x[i, 0]
-        py = x[i, 1]
-        c = point_cell(px, py, grid)
-        for q in range(cd.cell_start[c], cd.cell_start[c + 1]):
-            s = cd.cell_items[q]
-            n_tests += 1
-            if not _within(
-                px - seg_geom[s, 0],
-                py - seg_geom[s, 1],
-                seg_geom[s, 2],
-                seg_geom[s, 3],
-                seg_geom[s, 4],
-                r2,
-            ):
-                continue
-            if not pair_allowed(i, s, cd):
-                continue
-            if n_pairs < max_pairs:
-                cd.pair_seg[n_pairs] = s
-            n_pairs += 1
+        n_pairs, n_tests = slave_candidates(x, cd, cd.slave_nodes[k], r2, grid, n_pairs, n_tests)
         cd.pair_ptr[k + 1] = n_pairs
     return n_pairs, n_tests
 

@@ -23,12 +23,36 @@ Sign conventions
 Which pairs count
 -----------------
 Besides the exclusions of the broad phase (class switch, inactive faces, own triangle and
-direct glue partners), a candidate is only taken when the node is behind the segment by at
-most ``capture``, projects within ``ext_tol`` of its extent, the two surfaces face each
-other (slave normal against segment normal) and the node is farther from the opposite
-vertex of the segment's triangle than its depth (:func:`segment_contact_forces`). The faces
-of a deleted cohesive element therefore contact at once, even while their vertices are
-still glued round the vertex fans.
+direct glue partners), a candidate counts when ``-capture <= g < 0``, its projection is
+within ``ext_tol`` of the extent, the two surfaces face each other (``m_i . n_s <= 0`` with
+``m_i`` the slave normal, :func:`~sandrepro.contact.broad_phase.slave_normals`) and the
+node is farther from the owner triangle's opposite vertex ``c`` than its depth ``|g|``.
+Rail segments rank first among a slave's candidates (a fragment node wedged between
+another fragment and the rail holds on to the rail, the contact whose loss lets it sink
+through), then the nearest (smallest point-to-segment distance) is taken
+(:func:`nearest_master`). The faces of a deleted cohesive element therefore contact at
+once, even while their vertices are still glued round the vertex fans.
+
+* Rail segments skip the facing test: the rail is a half-space, and a fragment corner
+  standing on it (its node normal pointing sideways) must not sink in unresisted.
+* The facing test rejects a node that lies behind the line of a face turned away from it
+  (a rail node under the corner of a fragment, behind the fragment's steep side face but
+  really under its bottom face).
+* The opposite-vertex test rejects the copy of a vertex left by a separated neighbour,
+  which sits at the apex ``c`` of a thin triangle and would otherwise read as the
+  triangle's height deep behind its base.
+* ``capture`` is the deepest penetration taken as contact (deeper ones are ignored, which
+  keeps a node from grabbing the far face of a thin fragment); a node in contact at the
+  last call is followed deeper, down to its last penetration plus
+  ``PICKUP_ALLOWANCE * capture`` (:func:`capture_depth2`).
+
+The force of a pair
+-------------------
+With ``xi`` the projection clamped to [0, 1], ``N_a = 1 - xi``, ``N_b = xi`` and
+``p = N_a x_a + N_b x_b``: the node gets ``f = k |g| n + f_t e``; the segment nodes get
+``-N_a f - c n`` and ``-N_b f + c n`` with ``c = ((x_i - p) x f) / L``, the couple that
+makes the moments balance exactly (it vanishes for a frictionless contact inside the
+extent). The friction uses the velocity relative to ``N_a v_a + N_b v_b``.
 """
 
 from __future__ import annotations
@@ -163,10 +187,17 @@ def pair_frame(seg_geom, s, l2, px, py):
 def penetration_offset(pen_off, i, pen, last, capture):
     """Penetration offset (mm) of slave ``i`` at penetration ``pen`` (last one ``last``).
 
-    No energy is created by a contact picked up deep or by a jump of the gap (the nearest
-    segment or a candidate rule switching): a jump beyond ``PICKUP_ALLOWANCE * capture``
-    goes into the offset; the offset stays within ``[0, pen]``. ``last <= -2``: the
-    contact is taken as it is (initial state, freshly deleted faces).
+    ``pen_off[i] = [offset, last penetration]`` (mm): the penalty acts on
+    ``pen - offset``. Last penetration ``-1``: out of contact at the last call; ``<= -2``:
+    take the contact as it is (no offset; the initial state, and what
+    :func:`wheel_rail.refresh_surfaces` sets on the copies of a freshly deleted element,
+    whose faces must carry its compression at once). When the penetration grows by more
+    than ``PICKUP_ALLOWANCE * capture`` (mm) in one call (a contact picked up deep by a
+    node that had passed beyond the capture depth, or the nearest segment or a candidate
+    rule switching to a much deeper gap), the jump is added to the offset, so the force
+    and the penalty energy stay continuous and no energy is created; the offset never
+    exceeds the penetration (``min(offset, pen)``, applied where the force is zero, does
+    no work), so it goes away as the node moves out.
     """
     if last <= -2.0:
         off = 0.0
@@ -215,10 +246,16 @@ def pair_damping(v, mass, i, a, b, na, nb, ex, ey, nx, ny, kn_i, fn, damping_rat
 def carry_stick_history(sx, sy, k_old, kt_i, d_fric):
     """The stick history ``(sx, sy)`` (N) carried from stick stiffness ``k_old`` to ``kt_i``.
 
-    It must not gain energy (another master class, the hand-over softening): onto a softer
-    spring the force is scaled to keep ``|s|^2 / (2 k_t)``; onto a stiffer one it is kept
-    and the energy the stiffer spring no longer holds is added to ``d_fric`` (mJ).
-    Returns ``sx, sy, d_fric``.
+    ``k_old`` is ``kt_used``, the stick stiffness the node had at its last contact (N/mm):
+    the stick energy released when the node leaves is ``|f_t|^2 / (2 kt_used)``. The
+    history must not gain energy when the stiffness changes (another master class, the
+    hand-over softening): onto a softer spring the force is scaled by
+    ``sqrt(k_new / k_old)`` (same stick energy); onto a stiffer one it is kept and the
+    energy the stiffer spring no longer holds is added to ``d_fric`` (mJ). With the history
+    kept as it was, a switch from the rail (20 x) to a freshly deleted face (k_scale down
+    to a few %) booked |f_t|^2 / (2 k_new), up to hundreds of times the stored energy, as
+    friction dissipation (a 2 mm crushing run: 2,800 mJ within 1 mm of travel, balance
+    error 0.02 -> 0.19). Returns ``sx, sy, d_fric``.
     """
     if k_old > 0.0 and kt_i > 0.0 and kt_i != k_old and (sx != 0.0 or sy != 0.0):
         if kt_i < k_old:
@@ -293,7 +330,9 @@ def overlap_depth(x, cd, s, px, py, pen):
 
     Inside the owner triangle of a fragment face: the least inward distance to its three
     edges (the solid on the left as for ``a -> b``), zero outside; the penetration for a
-    rail face (a half-space) or a face without a triangle.
+    rail face (a half-space) or a face without a triangle. The penetration is the distance
+    behind the face's line: a node in the notch between two fragments, behind a face's line
+    but past its end (``ext_tol``), has a penetration and no overlap.
     """
     ov = pen
     c = cd.seg_excl[s, 2]
@@ -334,19 +373,16 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
         fragments) and, for pairs of one class only, by ``k_scale`` (the hand-over
         softening of freshly deleted faces); the friction coefficient is
         ``mu_matrix[node_class, seg_class]``. It reads and updates ``slip_seg`` (the
-        tangential force history, N), ``pen_off`` and ``kt_used`` (below), and sets
-        ``fmeta[FMETA_PEN_RAIL]``, ``fmeta[FMETA_PEN_PARTICLE]`` to the deepest penetration
-        of this call between classes and within one class (mm) and
-        ``fmeta[FMETA_OVERLAP_RAIL]``, ``fmeta[FMETA_OVERLAP_PARTICLE]`` to the deepest
-        overlap (:func:`overlap_depth`, mm). The penetration is the distance behind the
-        face's line; a node in the notch between two fragments, behind a face's line but
-        past its end (``ext_tol``), has a penetration and no overlap.
+        tangential force history, N), ``pen_off`` (:func:`penetration_offset`) and
+        ``kt_used`` (:func:`carry_stick_history`), and sets ``fmeta[FMETA_PEN_RAIL]``,
+        ``fmeta[FMETA_PEN_PARTICLE]`` to the deepest penetration of this call between
+        classes and within one class (mm) and ``fmeta[FMETA_OVERLAP_RAIL]``,
+        ``fmeta[FMETA_OVERLAP_PARTICLE]`` to the deepest overlap (:func:`overlap_depth`,
+        mm).
     force : (n_nodes, 2) float64
         Nodal forces, N; contact forces are *added*.
     mass : (n_nodes,) float64
-        Nodal masses, t: the contact damping ``c = 2 zeta sqrt(k m_pair)`` with
-        ``zeta = cd.contact_damping`` acts on the normal velocity relative to the segment
-        (:func:`pair_damping`); its dissipation is in ``d_friction``.
+        Nodal masses, t, for the contact damping ``cd.contact_damping`` (:func:`pair_damping`).
 
     Returns
     -------
@@ -355,59 +391,10 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
     n_active : int
         Number of slave nodes in contact.
     e_penalty, e_stick, d_friction : float
-        Penalty and stick energies (state functions) and the friction dissipation
-        of this call, mJ, as in :func:`~sandrepro.contact.wheel.wheel_contact_forces`.
+        Penalty and stick energies (state functions) and the dissipation by friction and
+        contact damping in this call, mJ.
 
-    Notes
-    -----
-    ``capture`` is the deepest penetration taken as contact, mm (deeper ones are ignored,
-    which keeps a node from grabbing the far face of a thin fragment); a node in contact at
-    the last call (``pen_off[i, 1] > -1``) is followed deeper, down to its last
-    penetration plus ``PICKUP_ALLOWANCE * capture`` (:func:`capture_depth2`). ``ext_tol``
-    (mm) lets the projection fall that far beyond either end of the segment.
-
-    ``pen_off[i] = [offset, last penetration]`` (mm): the penalty acts on
-    ``pen - offset``. Last penetration ``-1``: out of contact at the last call; ``<= -2``:
-    take the contact as it is (no offset; the initial state, and what
-    :func:`wheel_rail.refresh_surfaces` sets on the copies of a freshly deleted element,
-    whose faces must carry its compression at once). When the penetration grows by more
-    than ``PICKUP_ALLOWANCE * capture`` in one call (a contact picked up deep by a node
-    that had passed beyond the capture depth, or the nearest segment or a candidate rule
-    switching to a much deeper gap), the jump is added to the offset, so the force and
-    the penalty energy stay continuous and no energy is created; the offset never exceeds
-    the penetration (``min(offset, pen)``, applied where the force is zero, does no work),
-    so it goes away as the node moves out (:func:`penetration_offset`).
-
-    ``kt_used`` is the stick stiffness each slave node had at its last contact, N/mm: the
-    stick energy released when the node leaves is ``|f_t|^2 / (2 kt_used)``. When a node's
-    stick stiffness changes between calls (another master class, the hand-over softening),
-    its force history is scaled by ``sqrt(k_new / k_old)`` onto a softer spring (same stick
-    energy) and kept onto a stiffer one (the energy it no longer holds is booked as
-    dissipated, :func:`carry_stick_history`): with the history kept as it was, a switch from
-    the rail (20 x) to a freshly deleted face (k_scale down to a few %) booked
-    |f_t|^2 / (2 k_new), up to hundreds of times the stored energy, as friction
-    dissipation (a 2 mm crushing run: 2,800 mJ within 1 mm of travel, balance error
-    0.02 -> 0.19).
-
-    A candidate counts when ``-capture <= g < 0``, its projection is within
-    ``ext_tol`` of the extent, the two surfaces face each other
-    (``m_i . n_s <= 0`` with ``m_i`` the slave normal, :func:`slave_normals`) and
-    the node is farther from the owner triangle's opposite vertex ``c`` than its
-    depth ``|g|``; rail segments rank first among a slave's candidates (a fragment node
-    wedged between another fragment and the rail holds on to the rail, the contact whose
-    loss lets it sink through), then the nearest (smallest point-to-segment distance) is
-    taken (:func:`nearest_master`). Rail segments skip the facing test: the rail is a
-    half-space, and a fragment corner standing on it (its node normal pointing sideways)
-    must not sink in unresisted. The facing test rejects a node that lies behind the line
-    of a face turned away from it (a rail node under the corner of a fragment, behind the
-    fragment's steep side face but really under its bottom face). The opposite-vertex test
-    rejects the copy of a vertex left by a separated neighbour, which sits at the apex
-    ``c`` of a thin triangle and would otherwise read as the triangle's height deep behind
-    its base. With ``xi`` the projection clamped to [0, 1], ``N_a = 1 - xi``, ``N_b = xi``
-    and ``p = N_a x_a + N_b x_b``: the node gets ``f = k |g| n + f_t e``; the segment nodes
-    get ``-N_a f - c n`` and ``-N_b f + c n`` with ``c = ((x_i - p) x f) / L``, the couple
-    that makes the moments balance exactly (it vanishes for a frictionless contact inside
-    the extent). The friction uses the velocity relative to ``N_a v_a + N_b v_b``.
+    The candidates and the force of a pair: module docstring.
     """
     n_list = cd.meta[META_N_ACTIVE_SEG]
     n_slaves = cd.meta[META_N_SLAVES]

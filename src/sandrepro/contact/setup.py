@@ -57,6 +57,60 @@ def _per_node(values, n: int, fill: float = 0.0) -> np.ndarray:
     return np.array(values, dtype=np.float64).reshape(n)
 
 
+def _wheel_fields(n: int, wheel_nodes, coef_node, mu_node, k_node, kt_node) -> dict:
+    """The wheel-contact fields of :data:`ContactData` for ``n`` nodes."""
+    return dict(
+        wheel_nodes=np.array([] if wheel_nodes is None else wheel_nodes, dtype=np.int64),
+        coef_node=_per_node(coef_node, n),
+        k_node=_per_node(k_node, n),
+        kt_node=_per_node(kt_node, n),
+        mu_node=_per_node(mu_node, n),
+        slip_wheel=np.zeros((n, 2)),
+    )
+
+
+def _segment_penalty_fields(n: int, coef_seg, k_seg, kt_seg) -> dict:
+    """The per-node node-to-segment penalty fields, in their initial state."""
+    return dict(
+        coef_seg=_per_node(coef_seg, n),
+        k_seg=_per_node(k_seg, n),
+        kt_seg=_per_node(kt_seg, n),
+        k_scale=np.ones(n),
+        l_trib=np.zeros(n),
+        kt_used=np.zeros(n),
+        pen_off=np.full((n, 2), -2.0),
+        slip_seg=np.zeros((n, 2)),
+    )
+
+
+def _surface_fields(segments: Segments, seg_active, node_class: np.ndarray) -> dict:
+    """The segment arrays and the node classes."""
+    if seg_active is None:
+        seg_active = segments.active()
+    return dict(
+        seg_nodes=np.array(segments.nodes, dtype=np.int64),
+        seg_active=np.array(seg_active, dtype=np.bool_),
+        seg_excl=np.array(segments.excl, dtype=np.int64),
+        seg_class=np.array(segments.cls, dtype=np.int64),
+        seg_cohesive=np.array(segments.cohesive, dtype=np.int64),
+        node_class=node_class,
+    )
+
+
+def _table_and_glue_fields(n: int, contact_on, mu_matrix, k_class, glue, n_cohesive) -> dict:
+    """The class tables, glue groups and partners, and the intact cohesive elements."""
+    contact_on = np.array(contact_on, dtype=np.bool_)
+    return dict(
+        contact_on=contact_on,
+        mu_matrix=np.array(mu_matrix, dtype=np.float64),
+        k_class=(np.ones(contact_on.shape) if k_class is None
+                 else np.array(k_class, dtype=np.float64)),
+        node_group=np.arange(n, dtype=np.int64),
+        glue=(np.full((n, 2), -1, np.int64) if glue is None else np.array(glue, dtype=np.int64)),
+        coh_alive=np.ones(n_cohesive, np.bool_),
+    )
+
+
 def contact_data(
     *,
     node_class,
@@ -126,37 +180,11 @@ def contact_data(
     """
     node_class = np.array(node_class, dtype=np.int64)
     n = node_class.shape[0]
-    contact_on = np.array(contact_on, dtype=np.bool_)
-    if seg_active is None:
-        seg_active = segments.active()
     return ContactData(
-        wheel_nodes=np.array([] if wheel_nodes is None else wheel_nodes, dtype=np.int64),
-        coef_node=_per_node(coef_node, n),
-        k_node=_per_node(k_node, n),
-        kt_node=_per_node(kt_node, n),
-        mu_node=_per_node(mu_node, n),
-        slip_wheel=np.zeros((n, 2)),
-        coef_seg=_per_node(coef_seg, n),
-        k_seg=_per_node(k_seg, n),
-        kt_seg=_per_node(kt_seg, n),
-        k_scale=np.ones(n),
-        l_trib=np.zeros(n),
-        kt_used=np.zeros(n),
-        pen_off=np.full((n, 2), -2.0),
-        slip_seg=np.zeros((n, 2)),
-        seg_nodes=np.array(segments.nodes, dtype=np.int64),
-        seg_active=np.array(seg_active, dtype=np.bool_),
-        seg_excl=np.array(segments.excl, dtype=np.int64),
-        seg_class=np.array(segments.cls, dtype=np.int64),
-        seg_cohesive=np.array(segments.cohesive, dtype=np.int64),
-        node_class=node_class,
-        contact_on=contact_on,
-        mu_matrix=np.array(mu_matrix, dtype=np.float64),
-        k_class=(np.ones(contact_on.shape) if k_class is None
-                 else np.array(k_class, dtype=np.float64)),
-        node_group=np.arange(n, dtype=np.int64),
-        glue=(np.full((n, 2), -1, np.int64) if glue is None else np.array(glue, dtype=np.int64)),
-        coh_alive=np.ones(n_cohesive, np.bool_),
+        **_wheel_fields(n, wheel_nodes, coef_node, mu_node, k_node, kt_node),
+        **_segment_penalty_fields(n, coef_seg, k_seg, kt_seg),
+        **_surface_fields(segments, seg_active, node_class),
+        **_table_and_glue_fields(n, contact_on, mu_matrix, k_class, glue, n_cohesive),
         capture=float(capture),
         ext_tol=float(ext_tol),
         skin=float(skin),

@@ -12,6 +12,11 @@ Sign conventions
 * Forces in ``force`` are forces *on the nodes*. The wheel's reaction is added to
   ``wheel_force = [F_x, F_y, M_z]`` (N, N, N mm), the force and moment *on the wheel*
   about its centre, moment positive counter-clockwise.
+* For a node with ``g < 0``: ``f_n = k |g|`` along ``n``; the relative velocity is
+  ``v - (v_c + omega x R n)`` and ``f_t = clip(f_t_old . t - k_t (w . t) dt, -mu f_n,
+  mu f_n)``. The wheel gets ``-f`` and the moment ``(x - c) x (-f)``, so linear and
+  angular momentum balance exactly. Equivalent numpy for the normal part:
+  ``r = x[c_n] - centre; d = |r|; f = k (R - d) r / d`` where ``d < R``.
 * Friction: :mod:`sandrepro.contact.friction`, with the velocity of the node relative to
   the wheel surface; the history is ``cd.slip_wheel`` (not the segments' ``slip_seg``: a
   node can touch the wheel and the rail in the same step).
@@ -119,15 +124,6 @@ def wheel_contact_forces(x, v, dt, cd, centre, radius, wheel_velocity, omega, fo
         Energy dissipated by friction and contact damping in this call, mJ
         (accumulate it), including the stick energy of nodes that left the wheel
         (:func:`~sandrepro.contact.friction.coulomb_return_map`).
-
-    Notes
-    -----
-    For a node with ``g = |x - c| - R < 0``: ``f_n = k |g|`` along ``n``; the
-    relative velocity is ``v - (v_c + omega x R n)`` and
-    ``f_t = clip(f_t_old . t - k_t (w . t) dt, -mu f_n, mu f_n)``. The wheel gets
-    ``-f`` and the moment ``(x - c) x (-f)``, so linear and angular momentum
-    balance exactly. Equivalent numpy for the normal part:
-    ``r = x[c_n] - centre; d = |r|; f = k (R - d) r / d`` where ``d < R``.
     """
     cx = centre[0]
     cy = centre[1]
