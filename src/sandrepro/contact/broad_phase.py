@@ -96,20 +96,22 @@ def within_distance(px, py, ax, ay, bx, by, r2):
 
 
 @numba.njit(cache=True)
-def pair_allowed(i, s, cd):
+def pair_allowed(i, s, node_class, seg_class, contact_on, glue, seg_excl):
     """True when node ``i`` may contact segment ``s`` (class switch and direct glue).
 
-    Excluded: the node's own triangle (``i`` is one of ``cd.seg_excl[s]``) and a
+    The arrays are the :class:`~sandrepro.contact.setup.ContactData` fields of those
+    names. Excluded: the node's own triangle (``i`` is one of ``seg_excl[s]``) and a
     triangle that holds a copy glued to ``i`` directly by an intact cohesive element
-    (``cd.glue[i]``, :func:`~sandrepro.contact.glue.glue_partners`): the neighbours across
-    the intact faces at the node's vertex.
+    (``glue[i]``, :func:`~sandrepro.contact.glue.glue_partners`): the neighbours across
+    the intact faces at the node's vertex. (Hot helpers take arrays, not the contact
+    tuple: numba counts a reference for every array of a tuple passed to a function.)
     """
-    if not cd.contact_on[cd.node_class[i], cd.seg_class[s]]:
+    if not contact_on[node_class[i], seg_class[s]]:
         return False
-    g0 = cd.glue[i, 0]
-    g1 = cd.glue[i, 1]
-    for m in range(cd.seg_excl.shape[1]):
-        j = cd.seg_excl[s, m]
+    g0 = glue[i, 0]
+    g1 = glue[i, 1]
+    for m in range(seg_excl.shape[1]):
+        j = seg_excl[s, m]
         if j >= 0 and (j == i or j == g0 or j == g1):
             return False
     return True
@@ -117,18 +119,17 @@ def pair_allowed(i, s, cd):
 
 # ------------------------------------------------------------------ segment geometry
 @numba.njit(cache=True)
-def segment_geometry(x, cd, n_list):
-    """Fill ``cd.seg_geom[s] = [x_a, y_a, t_x, t_y, |t|^2, x_c, y_c]`` for the listed segments.
+def segment_geometry(x, seg_nodes, seg_active, seg_excl, seg_list, n_list, seg_geom):
+    """Fill ``seg_geom[s] = [x_a, y_a, t_x, t_y, |t|^2, x_c, y_c]`` for the listed segments.
 
-    The first ``n_list`` entries of ``cd.seg_list``; ``t = x_b - x_a`` (mm),
+    The first ``n_list`` entries of ``seg_list``; ``t = x_b - x_a`` (mm),
     ``c = seg_excl[s, 2]`` the opposite vertex (placed at 1e150 mm when there is none). An
     inactive segment gets ``|t|^2 = -1`` so that no test accepts it.
     """
-    seg_geom = cd.seg_geom
     for m in range(n_list):
-        s = cd.seg_list[m]
-        a = cd.seg_nodes[s, 0]
-        b = cd.seg_nodes[s, 1]
+        s = seg_list[m]
+        a = seg_nodes[s, 0]
+        b = seg_nodes[s, 1]
         ax = x[a, 0]
         ay = x[a, 1]
         tx = x[b, 0] - ax
@@ -137,8 +138,8 @@ def segment_geometry(x, cd, n_list):
         seg_geom[s, 1] = ay
         seg_geom[s, 2] = tx
         seg_geom[s, 3] = ty
-        seg_geom[s, 4] = tx * tx + ty * ty if cd.seg_active[s] else -1.0
-        c = cd.seg_excl[s, 2]
+        seg_geom[s, 4] = tx * tx + ty * ty if seg_active[s] else -1.0
+        c = seg_excl[s, 2]
         if c >= 0:
             seg_geom[s, 5] = x[c, 0]
             seg_geom[s, 6] = x[c, 1]
@@ -148,24 +149,23 @@ def segment_geometry(x, cd, n_list):
 
 
 @numba.njit(cache=True)
-def slave_normals(x, cd, n_list, n_slaves):
+def slave_normals(x, seg_nodes, seg_list, n_list, slave_nodes, n_slaves, node_normal):
     """Outward normal of each slave node: the sum of the unit normals of its active segments.
 
-    Into ``cd.node_normal``, over the first ``n_list`` segments of ``cd.seg_list`` and the
-    first ``n_slaves`` of ``cd.slave_nodes``. Not normalised (only its direction is used);
-    zero where the normals cancel. Each particle node copy belongs to one triangle, so its
-    normal comes from that triangle's active edges at the node; a rail top node gets the
-    rail's normal.
+    Into ``node_normal``, over the first ``n_list`` segments of ``seg_list`` and the first
+    ``n_slaves`` of ``slave_nodes``. Not normalised (only its direction is used); zero where
+    the normals cancel. Each particle node copy belongs to one triangle, so its normal
+    comes from that triangle's active edges at the node; a rail top node gets the rail's
+    normal.
     """
-    node_normal = cd.node_normal
     for k in range(n_slaves):
-        i = cd.slave_nodes[k]
+        i = slave_nodes[k]
         node_normal[i, 0] = 0.0
         node_normal[i, 1] = 0.0
     for m in range(n_list):
-        s = cd.seg_list[m]
-        a = cd.seg_nodes[s, 0]
-        b = cd.seg_nodes[s, 1]
+        s = seg_list[m]
+        a = seg_nodes[s, 0]
+        b = seg_nodes[s, 1]
         tx = x[b, 0] - x[a, 0]
         ty = x[b, 1] - x[a, 1]
         seg_len = math.sqrt(tx * tx + ty * ty)
@@ -186,18 +186,21 @@ def list_active_segments(x, cd):
 
     Returns the summed length of the active segments (mm) and their number.
     """
+    node_mark, seg_active, seg_list, seg_nodes = (
+        cd.node_mark, cd.seg_active, cd.seg_list, cd.seg_nodes
+    )
     for i in range(x.shape[0]):
-        cd.node_mark[i] = 0
+        node_mark[i] = 0
     l_sum = 0.0
     n_act = 0
-    for s in range(cd.seg_nodes.shape[0]):
-        if cd.seg_active[s]:
-            a = cd.seg_nodes[s, 0]
-            b = cd.seg_nodes[s, 1]
-            cd.node_mark[a] = 1
-            cd.node_mark[b] = 1
+    for s in range(seg_nodes.shape[0]):
+        if seg_active[s]:
+            a = seg_nodes[s, 0]
+            b = seg_nodes[s, 1]
+            node_mark[a] = 1
+            node_mark[b] = 1
             l_sum += math.hypot(x[b, 0] - x[a, 0], x[b, 1] - x[a, 1])
-            cd.seg_list[n_act] = s
+            seg_list[n_act] = s
             n_act += 1
     return l_sum, n_act
 
@@ -208,14 +211,15 @@ def collect_slaves(x, cd):
 
     Returns their number and bounding box ``xmin, ymin, xmax, ymax`` (mm).
     """
+    node_mark, slave_nodes, x_ref = cd.node_mark, cd.slave_nodes, cd.x_ref
     n_slaves = 0
     xmin = np.inf
     ymin = np.inf
     xmax = -np.inf
     ymax = -np.inf
     for i in range(x.shape[0]):
-        if cd.node_mark[i]:
-            cd.slave_nodes[n_slaves] = i
+        if node_mark[i]:
+            slave_nodes[n_slaves] = i
             n_slaves += 1
             xi = x[i, 0]
             yi = x[i, 1]
@@ -227,8 +231,8 @@ def collect_slaves(x, cd):
                 ymin = yi
             if yi > ymax:
                 ymax = yi
-            cd.x_ref[i, 0] = xi
-            cd.x_ref[i, 1] = yi
+            x_ref[i, 0] = xi
+            x_ref[i, 1] = yi
     return n_slaves, xmin, ymin, xmax, ymax
 
 
@@ -262,16 +266,17 @@ def point_cell(px, py, grid):
 @numba.njit(cache=True)
 def count_cell_items(x, cd, n_act, margin, grid):
     """Count the segments of each cell into ``cd.cell_start[1:]``; returns the total."""
+    cell_start, seg_list, seg_nodes = cd.cell_start, cd.seg_list, cd.seg_nodes
     nx = grid[3]
     for c in range(nx * grid[4] + 1):
-        cd.cell_start[c] = 0
+        cell_start[c] = 0
     n_items = 0
     for m in range(n_act):
-        s = cd.seg_list[m]
-        i0, i1, j0, j1 = segment_cells(x, cd.seg_nodes[s, 0], cd.seg_nodes[s, 1], margin, grid)
+        s = seg_list[m]
+        i0, i1, j0, j1 = segment_cells(x, seg_nodes[s, 0], seg_nodes[s, 1], margin, grid)
         for jj in range(j0, j1 + 1):
             for ii in range(i0, i1 + 1):
-                cd.cell_start[jj * nx + ii + 1] += 1
+                cell_start[jj * nx + ii + 1] += 1
         n_items += (i1 - i0 + 1) * (j1 - j0 + 1)
     return n_items
 
@@ -302,19 +307,22 @@ def size_grid(x, cd, n_act, margin, x0, y0, width, height, h):
 @numba.njit(cache=True)
 def fill_cells(x, cd, n_act, margin, grid):
     """CSR offsets of the cell lists (``cd.cell_start``) and the segments in them."""
+    cell_fill, cell_items, cell_start, seg_list, seg_nodes = (
+        cd.cell_fill, cd.cell_items, cd.cell_start, cd.seg_list, cd.seg_nodes
+    )
     nx = grid[3]
     n_cells = nx * grid[4]
     for c in range(n_cells):
-        cd.cell_start[c + 1] += cd.cell_start[c]
-        cd.cell_fill[c] = cd.cell_start[c]
+        cell_start[c + 1] += cell_start[c]
+        cell_fill[c] = cell_start[c]
     for m in range(n_act):
-        s = cd.seg_list[m]
-        i0, i1, j0, j1 = segment_cells(x, cd.seg_nodes[s, 0], cd.seg_nodes[s, 1], margin, grid)
+        s = seg_list[m]
+        i0, i1, j0, j1 = segment_cells(x, seg_nodes[s, 0], seg_nodes[s, 1], margin, grid)
         for jj in range(j0, j1 + 1):
             for ii in range(i0, i1 + 1):
                 c = jj * nx + ii
-                cd.cell_items[cd.cell_fill[c]] = s
-                cd.cell_fill[c] += 1
+                cell_items[cell_fill[c]] = s
+                cell_fill[c] += 1
 
 
 @numba.njit(cache=True)
@@ -324,57 +332,29 @@ def order_slaves_by_cell(x, cd, n_slaves, grid):
     ``node_mark`` holds each slave's cell and ``pair_ptr[1:]`` is scratch; both are left
     as the build expects them (``node_mark`` zero).
     """
+    cell_fill, node_mark, pair_ptr, slave_nodes = (
+        cd.cell_fill, cd.node_mark, cd.pair_ptr, cd.slave_nodes
+    )
     n_cells = grid[3] * grid[4]
     for c in range(n_cells):
-        cd.cell_fill[c] = 0
+        cell_fill[c] = 0
     for k in range(n_slaves):
-        i = cd.slave_nodes[k]
+        i = slave_nodes[k]
         c = point_cell(x[i, 0], x[i, 1], grid)
-        cd.node_mark[k] = c
-        cd.cell_fill[c] += 1
+        node_mark[k] = c
+        cell_fill[c] += 1
     run = 0
     for c in range(n_cells):
-        cnt = cd.cell_fill[c]
-        cd.cell_fill[c] = run
+        cnt = cell_fill[c]
+        cell_fill[c] = run
         run += cnt
     for k in range(n_slaves):
-        c = cd.node_mark[k]
-        cd.pair_ptr[1 + cd.cell_fill[c]] = cd.slave_nodes[k]
-        cd.cell_fill[c] += 1
+        c = node_mark[k]
+        pair_ptr[1 + cell_fill[c]] = slave_nodes[k]
+        cell_fill[c] += 1
     for k in range(n_slaves):
-        cd.slave_nodes[k] = cd.pair_ptr[1 + k]
-        cd.node_mark[k] = 0
-
-
-@numba.njit(cache=True)
-def slave_candidates(x, cd, i, r2, grid, n_pairs, n_tests):
-    """Append the allowed segments of node ``i``'s cell within ``sqrt(r2)`` (mm) to the pairs.
-
-    ``n_pairs`` pairs are found so far (stored as far as ``cd.pair_seg`` reaches) and
-    ``n_tests`` distance tests done; returns both, updated.
-    """
-    seg_geom = cd.seg_geom
-    px = x[i, 0]
-    py = x[i, 1]
-    c = point_cell(px, py, grid)
-    for q in range(cd.cell_start[c], cd.cell_start[c + 1]):
-        s = cd.cell_items[q]
-        n_tests += 1
-        if not _within(
-            px - seg_geom[s, 0],
-            py - seg_geom[s, 1],
-            seg_geom[s, 2],
-            seg_geom[s, 3],
-            seg_geom[s, 4],
-            r2,
-        ):
-            continue
-        if not pair_allowed(i, s, cd):
-            continue
-        if n_pairs < cd.pair_seg.shape[0]:
-            cd.pair_seg[n_pairs] = s
-        n_pairs += 1
-    return n_pairs, n_tests
+        slave_nodes[k] = pair_ptr[1 + k]
+        node_mark[k] = 0
 
 
 @numba.njit(cache=True)
@@ -384,12 +364,35 @@ def query_pairs(x, cd, n_slaves, radius, grid):
     Returns the number of pairs found (stored as far as ``pair_seg`` reaches) and of
     distance tests done.
     """
+    # the arrays as locals: numba counts a reference for each array taken from the tuple
+    slave_nodes, cell_start, cell_items = cd.slave_nodes, cd.cell_start, cd.cell_items
+    seg_geom, pair_seg, pair_ptr = cd.seg_geom, cd.pair_seg, cd.pair_ptr
+    node_class, seg_class, contact_on, glue, seg_excl = (cd.node_class, cd.seg_class,
+                                                         cd.contact_on, cd.glue, cd.seg_excl)
     r2 = radius * radius
     n_pairs = 0
     n_tests = 0
     for k in range(n_slaves):
-        n_pairs, n_tests = slave_candidates(x, cd, cd.slave_nodes[k], r2, grid, n_pairs, n_tests)
-        cd.pair_ptr[k + 1] = n_pairs
+        i = slave_nodes[k]
+        c = point_cell(x[i, 0], x[i, 1], grid)
+        for q in range(cell_start[c], cell_start[c + 1]):
+            s = cell_items[q]
+            n_tests += 1
+            if not _within(
+                x[i, 0] - seg_geom[s, 0],
+                x[i, 1] - seg_geom[s, 1],
+                seg_geom[s, 2],
+                seg_geom[s, 3],
+                seg_geom[s, 4],
+                r2,
+            ):
+                continue
+            if not pair_allowed(i, s, node_class, seg_class, contact_on, glue, seg_excl):
+                continue
+            if n_pairs < pair_seg.shape[0]:
+                pair_seg[n_pairs] = s
+            n_pairs += 1
+        pair_ptr[k + 1] = n_pairs
     return n_pairs, n_tests
 
 
@@ -434,7 +437,7 @@ def build_pairs(x, cd):
     fmeta = cd.fmeta
     l_sum, n_act = list_active_segments(x, cd)
     meta[META_N_ACTIVE_SEG] = n_act
-    segment_geometry(x, cd, n_act)
+    segment_geometry(x, cd.seg_nodes, cd.seg_active, cd.seg_excl, cd.seg_list, n_act, cd.seg_geom)
     n_slaves, xmin, ymin, xmax, ymax = collect_slaves(x, cd)
     meta[META_N_SLAVES] = n_slaves
     meta[META_N_BUILDS] += 1
@@ -478,11 +481,12 @@ def needs_rebuild(x, cd):
     """
     if cd.meta[META_N_BUILDS] == 0:
         return True
+    slave_nodes, x_ref = cd.slave_nodes, cd.x_ref
     lim2 = 0.25 * cd.skin * cd.skin
     for k in range(cd.meta[META_N_SLAVES]):
-        i = cd.slave_nodes[k]
-        dx = x[i, 0] - cd.x_ref[i, 0]
-        dy = x[i, 1] - cd.x_ref[i, 1]
+        i = slave_nodes[k]
+        dx = x[i, 0] - x_ref[i, 0]
+        dy = x[i, 1] - x_ref[i, 1]
         if dx * dx + dy * dy > lim2:
             return True
     return False

@@ -84,7 +84,7 @@ PICKUP_ALLOWANCE = 0.1
 
 
 # ------------------------------------------------------------------ candidate choice
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def capture_depth2(capture, last):
     """Squared capture depth (mm^2) of a slave whose last penetration was ``last`` (mm).
 
@@ -99,23 +99,23 @@ def capture_depth2(capture, last):
     return capi2
 
 
-@numba.njit(cache=True)
-def nearest_master(cd, k, px, py, mx, my, capi2, tol2):
+@numba.njit(cache=True, inline="always")
+def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, capi2, tol2):
     """The segment slave ``k`` (at ``(px, py)``, normal ``(mx, my)``) contacts, or -1.
 
     Rail segments rank first, then the nearest accepted candidate wins. Returns the
     segment and its squared length ``|t|^2`` (mm^2). The selection runs without
     data-dependent branches: ``cross = g L``, ``dot`` along ``L``, distances ``num / l2``
-    compared by cross-multiplication.
+    compared by cross-multiplication. (The hot helpers take arrays, not the contact tuple:
+    numba counts a reference for every array of a tuple passed to a function.)
     """
-    seg_geom = cd.seg_geom
     best = -1
     best_num = 1.0
     best_l2 = 0.0
     best_rank = -1.0
-    for q in range(cd.pair_ptr[k], cd.pair_ptr[k + 1]):
-        s = cd.pair_seg[q]
-        rank = 1.0 if cd.seg_class[s] == CLASS_RAIL else 0.0
+    for q in range(pair_ptr[k], pair_ptr[k + 1]):
+        s = pair_seg[q]
+        rank = 1.0 if seg_class[s] == CLASS_RAIL else 0.0
         dx = px - seg_geom[s, 0]
         dy = py - seg_geom[s, 1]
         tx = seg_geom[s, 2]
@@ -132,7 +132,7 @@ def nearest_master(cd, k, px, py, mx, my, capi2, tol2):
             & (cross * cross <= capi2 * l2)
             & (over * over <= tol2 * l2)
             & ((vx * vx + vy * vy) * l2 > cross * cross)
-            & ((mx * ty - my * tx <= 0.0) | (cd.seg_class[s] == CLASS_RAIL))
+            & ((mx * ty - my * tx <= 0.0) | (seg_class[s] == CLASS_RAIL))
             & ((rank > best_rank) | ((rank == best_rank) & (num * best_l2 < best_num * l2)))
         )
         best = s if ok else best
@@ -142,29 +142,30 @@ def nearest_master(cd, k, px, py, mx, my, capi2, tol2):
     return best, best_l2
 
 
-@numba.njit(cache=True)
-def release_slave(cd, i, d_fric):
+@numba.njit(cache=True, inline="always")
+def release_slave(slip, kt_used, k_scale, pen_off, i, d_fric):
     """Slave ``i`` is out of contact: release its stick, reset its state; returns ``d_fric``.
 
     The stick energy it held (mJ) is added to ``d_fric``; ``k_scale`` goes back to 1 and
     ``pen_off`` to ``[0, -1]`` (out of contact at the last call).
     """
-    if cd.slip_seg[i, 0] != 0.0 or cd.slip_seg[i, 1] != 0.0:
-        d_fric += release_stick(cd.slip_seg, i, cd.kt_used[i])
-    cd.kt_used[i] = 0.0
-    cd.k_scale[i] = 1.0
-    cd.pen_off[i, 0] = 0.0
-    cd.pen_off[i, 1] = -1.0
+    if slip[i, 0] != 0.0 or slip[i, 1] != 0.0:
+        d_fric += release_stick(slip, i, kt_used[i])
+    kt_used[i] = 0.0
+    k_scale[i] = 1.0
+    pen_off[i, 0] = 0.0
+    pen_off[i, 1] = -1.0
     return d_fric
 
 
 # ------------------------------------------------------------------ one contact pair
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def pair_frame(seg_geom, s, l2, px, py):
     """Frame of the node ``(px, py)`` on segment ``s`` (squared length ``l2``, mm^2).
 
-    Returns ``1 / L`` (1/mm), the unit tangent ``ex, ey``, ``d = p - x_a`` (mm), the
-    penetration ``-g`` (mm) and the projection ``xi`` clamped to [0, 1].
+    Returns the penetration ``-g`` (mm) and the frame ``(1 / L, e_x, e_y, d_x, d_y, xi,
+    t_x, t_y)``: the inverse length (1/mm), the unit tangent, ``d = p - x_a`` (mm), the
+    projection ``xi`` clamped to [0, 1] and ``t = x_b - x_a`` (mm).
     """
     seg_len = math.sqrt(l2)
     inv_l = 1.0 / seg_len
@@ -180,10 +181,10 @@ def pair_frame(seg_geom, s, l2, px, py):
         xi = 0.0
     elif xi > 1.0:
         xi = 1.0
-    return inv_l, ex, ey, dx, dy, pen, xi
+    return pen, (inv_l, ex, ey, dx, dy, xi, seg_geom[s, 2], seg_geom[s, 3])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def penetration_offset(pen_off, i, pen, last, capture):
     """Penetration offset (mm) of slave ``i`` at penetration ``pen`` (last one ``last``).
 
@@ -210,20 +211,20 @@ def penetration_offset(pen_off, i, pen, last, capture):
     return off
 
 
-@numba.njit(cache=True)
-def pair_stiffness(cd, i, s):
+@numba.njit(cache=True, inline="always")
+def pair_stiffness(k_class, node_class, seg_class, k_scale, k_seg, kt_seg, i, s):
     """Normal penalty and stick stiffness (N/mm) of slave ``i`` on segment ``s``.
 
     The class-pair factor ``k_class``; the hand-over softening ``k_scale`` concerns faces
     of one body class only.
     """
-    scale = cd.k_class[cd.node_class[i], cd.seg_class[s]]
-    if cd.node_class[i] == cd.seg_class[s]:
-        scale *= cd.k_scale[i]
-    return cd.k_seg[i] * scale, cd.kt_seg[i] * scale
+    scale = k_class[node_class[i], seg_class[s]]
+    if node_class[i] == seg_class[s]:
+        scale *= k_scale[i]
+    return k_seg[i] * scale, kt_seg[i] * scale
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def pair_damping(v, mass, i, a, b, na, nb, ex, ey, nx, ny, kn_i, fn, damping_ratio):
     """Relative velocity of slave ``i`` to ``N_a v_a + N_b v_b`` and the contact damping.
 
@@ -242,7 +243,7 @@ def pair_damping(v, mass, i, a, b, na, nb, ex, ey, nx, ny, kn_i, fn, damping_rat
     return wt, wn, fd
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def carry_stick_history(sx, sy, k_old, kt_i, d_fric):
     """The stick history ``(sx, sy)`` (N) carried from stick stiffness ``k_old`` to ``kt_i``.
 
@@ -267,7 +268,7 @@ def carry_stick_history(sx, sy, k_old, kt_i, d_fric):
     return sx, sy, d_fric
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def add_pair_force(force, i, a, b, fx, fy, na, nb, couple, nx, ny):
     """Add ``f`` on slave ``i`` and ``-N_a f - c n``, ``-N_b f + c n`` on ``a``, ``b`` (N)."""
     force[i, 0] += fx
@@ -278,54 +279,40 @@ def add_pair_force(force, i, a, b, fx, fy, na, nb, couple, nx, ny):
     force[b, 1] += -nb * fy + couple * ny
 
 
-@numba.njit(cache=True)
-def slave_contact_force(x, v, dt, cd, force, mass, i, s, l2, last, e_pen, e_stick, d_fric):
-    """Penalty, damping and friction force of slave ``i`` on segment ``s``, added to ``force``.
+@numba.njit(cache=True, inline="always")
+def slave_contact_force(v, dt, mass, force, slip, kt_used, i, a, b, frame, fn, kn_i, kt_i, mu_i,
+                        damping_ratio, d_fric):
+    """Normal, damping and friction force of slave ``i`` on segment ``a -> b``, added to ``force``.
 
-    Updates the slave's ``pen_off``, ``kt_used`` and ``slip_seg``. Returns its penetration
-    (mm) and the running ``e_pen``, ``e_stick``, ``d_fric`` (mJ) with its share added.
+    ``frame`` from :func:`pair_frame`, ``fn`` the penalty force (N), ``kn_i``, ``kt_i`` the
+    pair's stiffnesses (N/mm), ``mu_i`` its friction coefficient. Updates ``slip[i]`` and
+    ``kt_used[i]``. Returns the stick energy (mJ) and ``d_fric`` (mJ) with the damping and
+    friction dissipation of the pair added.
     """
-    a = cd.seg_nodes[s, 0]
-    b = cd.seg_nodes[s, 1]
-    px = x[i, 0]
-    py = x[i, 1]
-    inv_l, ex, ey, dx, dy, pen, xi = pair_frame(cd.seg_geom, s, l2, px, py)
+    inv_l, ex, ey, dx, dy, xi, tx, ty = frame
     nx = ey
     ny = -ex
     na = 1.0 - xi
     nb = xi
-    off = penetration_offset(cd.pen_off, i, pen, last, cd.capture)
-    pen_e = pen - off
-    kn_i, kt_i = pair_stiffness(cd, i, s)
-    cd.pen_off[i, 0] = off
-    cd.pen_off[i, 1] = pen
-    fn = kn_i * pen_e
-    wt, wn, fd = pair_damping(v, mass, i, a, b, na, nb, ex, ey, nx, ny, kn_i, fn,
-                              cd.contact_damping)
+    wt, wn, fd = pair_damping(v, mass, i, a, b, na, nb, ex, ey, nx, ny, kn_i, fn, damping_ratio)
     d_fric -= fd * wn * dt
-    sx, sy, d_fric = carry_stick_history(cd.slip_seg[i, 0], cd.slip_seg[i, 1], cd.kt_used[i],
-                                         kt_i, d_fric)
-    ft, es, df = coulomb_return_map(
-        sx, sy, ex, ey, wt * dt, kt_i, cd.mu_matrix[cd.node_class[i], cd.seg_class[s]] * fn
-    )
-    cd.kt_used[i] = kt_i
-    e_pen += 0.5 * fn * pen_e
-    e_stick += es
-    d_fric += df
-    cd.slip_seg[i, 0] = ft * ex
-    cd.slip_seg[i, 1] = ft * ey
+    sx, sy, d_fric = carry_stick_history(slip[i, 0], slip[i, 1], kt_used[i], kt_i, d_fric)
+    ft, es, df = coulomb_return_map(sx, sy, ex, ey, wt * dt, kt_i, mu_i * fn)
+    kt_used[i] = kt_i
+    slip[i, 0] = ft * ex
+    slip[i, 1] = ft * ey
     fx = (fn + fd) * nx + ft * ex
     fy = (fn + fd) * ny + ft * ey
     # Lever of the node about the interpolated point p = a + xi t.
-    lx = dx - xi * cd.seg_geom[s, 2]
-    ly = dy - xi * cd.seg_geom[s, 3]
+    lx = dx - xi * tx
+    ly = dy - xi * ty
     couple = (lx * fy - ly * fx) * inv_l
     add_pair_force(force, i, a, b, fx, fy, na, nb, couple, nx, ny)
-    return pen, e_pen, e_stick, d_fric
+    return es, d_fric + df
 
 
-@numba.njit(cache=True)
-def overlap_depth(x, cd, s, px, py, pen):
+@numba.njit(cache=True, inline="always")
+def overlap_depth(x, seg_geom, seg_excl, seg_class, s, px, py, pen):
     """How far the node ``(px, py)`` at penetration ``pen`` is inside segment ``s``'s body, mm.
 
     Inside the owner triangle of a fragment face: the least inward distance to its three
@@ -335,12 +322,12 @@ def overlap_depth(x, cd, s, px, py, pen):
     but past its end (``ext_tol``), has a penetration and no overlap.
     """
     ov = pen
-    c = cd.seg_excl[s, 2]
-    if cd.seg_class[s] != CLASS_RAIL and c >= 0:
-        ax = cd.seg_geom[s, 0]
-        ay = cd.seg_geom[s, 1]
-        bx = ax + cd.seg_geom[s, 2]
-        by = ay + cd.seg_geom[s, 3]
+    c = seg_excl[s, 2]
+    if seg_class[s] != CLASS_RAIL and c >= 0:
+        ax = seg_geom[s, 0]
+        ay = seg_geom[s, 1]
+        bx = ax + seg_geom[s, 2]
+        by = ay + seg_geom[s, 3]
         ux = x[c, 0] - bx
         uy = x[c, 1] - by
         u2 = ux * ux + uy * uy
@@ -352,6 +339,19 @@ def overlap_depth(x, cd, s, px, py, pen):
         if u2 > 0.0:
             ov = min(ov, (ux * (py - x[c, 1]) - uy * (px - x[c, 0])) / math.sqrt(u2))
     return max(ov, 0.0)
+
+
+@numba.njit(cache=True, inline="always")
+def deepest_update(deepest, same_class, pen, ov):
+    """``deepest = (pen_cross, pen_same, ov_cross, ov_same)`` (mm) with one more pair."""
+    pen_cross, pen_same, ov_cross, ov_same = deepest
+    if same_class:
+        pen_same = max(pen_same, pen)
+        ov_same = max(ov_same, ov)
+    else:
+        pen_cross = max(pen_cross, pen)
+        ov_cross = max(ov_cross, ov)
+    return pen_cross, pen_same, ov_cross, ov_same
 
 
 # ------------------------------------------------------------------ kernels
@@ -398,45 +398,56 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
     """
     n_list = cd.meta[META_N_ACTIVE_SEG]
     n_slaves = cd.meta[META_N_SLAVES]
-    segment_geometry(x, cd, n_list)
-    slave_normals(x, cd, n_list, n_slaves)
+    # the arrays as locals: numba counts a reference for each array taken from the tuple
+    seg_nodes, seg_geom, seg_class, seg_excl = cd.seg_nodes, cd.seg_geom, cd.seg_class, cd.seg_excl
+    node_class, slave_nodes, node_normal = cd.node_class, cd.slave_nodes, cd.node_normal
+    pair_ptr, pair_seg, pen_off, slip, kt_used = (cd.pair_ptr, cd.pair_seg, cd.pen_off,
+                                                  cd.slip_seg, cd.kt_used)
+    k_class, k_scale, k_seg, kt_seg, mu_matrix = (cd.k_class, cd.k_scale, cd.k_seg, cd.kt_seg,
+                                                  cd.mu_matrix)
+    capture, damping_ratio = cd.capture, cd.contact_damping
+    segment_geometry(x, seg_nodes, cd.seg_active, seg_excl, cd.seg_list, n_list, seg_geom)
+    slave_normals(x, seg_nodes, cd.seg_list, n_list, slave_nodes, n_slaves, node_normal)
     tol2 = cd.ext_tol * cd.ext_tol
     max_pen = 0.0
     n_active = 0
     e_pen = 0.0
     e_stick = 0.0
     d_fric = 0.0
-    pen_same = 0.0
-    pen_cross = 0.0
-    ov_same = 0.0
-    ov_cross = 0.0
+    deepest = (0.0, 0.0, 0.0, 0.0)  # penetration and overlap: across classes, within one
     for k in range(n_slaves):
-        i = cd.slave_nodes[k]
+        i = slave_nodes[k]
         px = x[i, 0]
         py = x[i, 1]
-        last = cd.pen_off[i, 1]
-        s, l2 = nearest_master(cd, k, px, py, cd.node_normal[i, 0], cd.node_normal[i, 1],
-                               capture_depth2(cd.capture, last), tol2)
+        last = pen_off[i, 1]
+        s, l2 = nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py,
+                               node_normal[i, 0], node_normal[i, 1],
+                               capture_depth2(capture, last), tol2)
         if s < 0:
-            d_fric = release_slave(cd, i, d_fric)
+            d_fric = release_slave(slip, kt_used, k_scale, pen_off, i, d_fric)
             continue
-        pen, e_pen, e_stick, d_fric = slave_contact_force(
-            x, v, dt, cd, force, mass, i, s, l2, last, e_pen, e_stick, d_fric
-        )
+        pen, frame = pair_frame(seg_geom, s, l2, px, py)
+        off = penetration_offset(pen_off, i, pen, last, capture)
+        pen_e = pen - off
+        kn_i, kt_i = pair_stiffness(k_class, node_class, seg_class, k_scale, k_seg, kt_seg, i, s)
+        pen_off[i, 0] = off
+        pen_off[i, 1] = pen
+        fn = kn_i * pen_e
+        es, d_fric = slave_contact_force(v, dt, mass, force, slip, kt_used, i, seg_nodes[s, 0],
+                                         seg_nodes[s, 1], frame, fn, kn_i, kt_i,
+                                         mu_matrix[node_class[i], seg_class[s]], damping_ratio,
+                                         d_fric)
+        e_pen += 0.5 * fn * pen_e
+        e_stick += es
         n_active += 1
         if pen > max_pen:
             max_pen = pen
-        ov = overlap_depth(x, cd, s, px, py, pen)
-        if cd.node_class[i] == cd.seg_class[s]:
-            pen_same = max(pen_same, pen)
-            ov_same = max(ov_same, ov)
-        else:
-            pen_cross = max(pen_cross, pen)
-            ov_cross = max(ov_cross, ov)
-    cd.fmeta[FMETA_PEN_RAIL] = pen_cross
-    cd.fmeta[FMETA_PEN_PARTICLE] = pen_same
-    cd.fmeta[FMETA_OVERLAP_RAIL] = ov_cross
-    cd.fmeta[FMETA_OVERLAP_PARTICLE] = ov_same
+        ov = overlap_depth(x, seg_geom, seg_excl, seg_class, s, px, py, pen)
+        deepest = deepest_update(deepest, node_class[i] == seg_class[s], pen, ov)
+    cd.fmeta[FMETA_PEN_RAIL] = deepest[0]
+    cd.fmeta[FMETA_PEN_PARTICLE] = deepest[1]
+    cd.fmeta[FMETA_OVERLAP_RAIL] = deepest[2]
+    cd.fmeta[FMETA_OVERLAP_PARTICLE] = deepest[3]
     return max_pen, n_active, e_pen, e_stick, d_fric
 
 

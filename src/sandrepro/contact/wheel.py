@@ -32,34 +32,36 @@ from sandrepro.contact.friction import coulomb_return_map, release_stick
 
 
 @numba.njit(cache=True)
-def wheel_node_force(v, dt, cd, i, rx, ry, d2, radius, wheel_velocity, omega, force,
-                     wheel_force, mass, d_fric):
+def wheel_node_force(v, dt, i, rx, ry, d2, wheel, k_node, kt_node, mu_node, slip, damping_ratio,
+                     force, wheel_force, mass, d_fric):
     """Force of the wheel on node ``i`` at ``r = x_i - c = (rx, ry)``, ``|r|^2 = d2 < R^2``.
 
-    Adds it to ``force[i]`` and its reaction to ``wheel_force``; updates
-    ``cd.slip_wheel[i]``. Returns the penetration ``R - |r|`` (mm), the normal force
-    (N), the stick energy (mJ) and ``d_fric`` (mJ) with the node's damping and friction
-    dissipation added.
+    ``wheel = (R, v_cx, v_cy, omega)`` (mm, mm/s, rad/s); the arrays are the
+    :class:`~sandrepro.contact.setup.ContactData` fields (hot helpers take arrays, not
+    the contact tuple: numba counts a reference for every array of a tuple passed to a
+    function). Adds the force to ``force[i]`` and its reaction to ``wheel_force``; updates
+    ``slip[i]``. Returns the penetration ``R - |r|`` (mm), the normal force (N), the stick
+    energy (mJ) and ``d_fric`` (mJ) with the node's damping and friction dissipation added.
     """
+    radius, wvx, wvy, omega = wheel
     d = math.sqrt(d2)
     pen = radius - d
     nx = rx / d
     ny = ry / d
     tx = -ny
     ty = nx
-    k = cd.k_node[i]
+    k = k_node[i]
     fn = k * pen
     # Wheel surface velocity at the contact point c + R n.
-    vsx = wheel_velocity[0] - omega * radius * ny
-    vsy = wheel_velocity[1] + omega * radius * nx
+    vsx = wvx - omega * radius * ny
+    vsy = wvy + omega * radius * nx
     wt = (v[i, 0] - vsx) * tx + (v[i, 1] - vsy) * ty
     wn = (v[i, 0] - vsx) * nx + (v[i, 1] - vsy) * ny
-    fd = -2.0 * cd.contact_damping * math.sqrt(k * mass[i]) * wn
+    fd = -2.0 * damping_ratio * math.sqrt(k * mass[i]) * wn
     fd = max(fd, -fn)
     d_fric -= fd * wn * dt
-    slip = cd.slip_wheel
     ft, es, df = coulomb_return_map(
-        slip[i, 0], slip[i, 1], tx, ty, wt * dt, cd.kt_node[i], cd.mu_node[i] * fn
+        slip[i, 0], slip[i, 1], tx, ty, wt * dt, kt_node[i], mu_node[i] * fn
     )
     slip[i, 0] = ft * tx
     slip[i, 1] = ft * ty
@@ -133,17 +135,22 @@ def wheel_contact_forces(x, v, dt, cd, centre, radius, wheel_velocity, omega, fo
     e_pen = 0.0
     e_stick = 0.0
     d_fric = 0.0
-    for idx in range(cd.wheel_nodes.shape[0]):
-        i = cd.wheel_nodes[idx]
+    wheel = (radius, wheel_velocity[0], wheel_velocity[1], omega)
+    # the arrays as locals: numba counts a reference for each array taken from the tuple
+    wheel_nodes, slip, k_node, kt_node, mu_node = (cd.wheel_nodes, cd.slip_wheel, cd.k_node,
+                                                   cd.kt_node, cd.mu_node)
+    damping_ratio = cd.contact_damping
+    for idx in range(wheel_nodes.shape[0]):
+        i = wheel_nodes[idx]
         rx = x[i, 0] - cx
         ry = x[i, 1] - cy
         d2 = rx * rx + ry * ry
         if d2 >= r2 or d2 == 0.0:
-            if cd.slip_wheel[i, 0] != 0.0 or cd.slip_wheel[i, 1] != 0.0:
-                d_fric += release_stick(cd.slip_wheel, i, cd.kt_node[i])
+            if slip[i, 0] != 0.0 or slip[i, 1] != 0.0:
+                d_fric += release_stick(slip, i, kt_node[i])
             continue
-        pen, fn, es, d_fric = wheel_node_force(v, dt, cd, i, rx, ry, d2, radius,
-                                               wheel_velocity, omega, force, wheel_force,
+        pen, fn, es, d_fric = wheel_node_force(v, dt, i, rx, ry, d2, wheel, k_node, kt_node,
+                                               mu_node, slip, damping_ratio, force, wheel_force,
                                                mass, d_fric)
         n_active += 1
         e_pen += 0.5 * fn * pen
