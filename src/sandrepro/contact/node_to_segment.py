@@ -366,19 +366,13 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
     dt : float
         Time increment, s.
     cd : :class:`~sandrepro.contact.setup.ContactData`
-        The surfaces and the pairs of the last build (:func:`build_pairs`); ``seg_geom``
-        and ``node_normal`` are refreshed here for the current ``x``. Per slave node it
-        reads ``k_seg``, ``kt_seg`` (normal penalty and stick stiffness, N/mm), scaled by
-        ``k_class[node_class, seg_class]`` (a stiffer penalty against the rail than between
-        fragments) and, for pairs of one class only, by ``k_scale`` (the hand-over
-        softening of freshly deleted faces); the friction coefficient is
-        ``mu_matrix[node_class, seg_class]``. It reads and updates ``slip_seg`` (the
-        tangential force history, N), ``pen_off`` (:func:`penetration_offset`) and
-        ``kt_used`` (:func:`carry_stick_history`), and sets ``fmeta[FMETA_PEN_RAIL]``,
-        ``fmeta[FMETA_PEN_PARTICLE]`` to the deepest penetration of this call between
-        classes and within one class (mm) and ``fmeta[FMETA_OVERLAP_RAIL]``,
-        ``fmeta[FMETA_OVERLAP_PARTICLE]`` to the deepest overlap (:func:`overlap_depth`,
-        mm).
+        The pairs of the last build (:func:`build_pairs`); ``seg_geom`` and ``node_normal``
+        are refreshed here. Penalty ``k_seg``, stick stiffness ``kt_seg`` (N/mm) times
+        ``k_class[node_class, seg_class]`` and, within one class, ``k_scale``
+        (:func:`pair_stiffness`); friction ``mu_matrix``. Updates ``slip_seg`` (N),
+        ``pen_off`` (:func:`penetration_offset`), ``kt_used`` (:func:`carry_stick_history`)
+        and the deepest penetration and overlap (:func:`overlap_depth`) of the call, across
+        classes and within one, in ``fmeta[FMETA_PEN_RAIL:FMETA_OVERLAP_PARTICLE + 1]`` (mm).
     force : (n_nodes, 2) float64
         Nodal forces, N; contact forces are *added*.
     mass : (n_nodes,) float64
