@@ -73,6 +73,7 @@ from collections import namedtuple
 import numba
 from numba import prange
 
+from sandrepro import contact as ct
 from sandrepro.elements import triangle as bk
 from sandrepro.elements.cohesive import cohesive_forces
 from sandrepro.elements.triangle import FASTMATH
@@ -92,7 +93,6 @@ from sandrepro.solver.state import (
 from sandrepro.solver.wheel_contact import (
     W_S,
     contact_step,
-    grow_pairs,
     move_wheel,
     open_new_surfaces,
 )
@@ -445,7 +445,7 @@ def advance(n_steps: int, dt: float, bulk, bc, coh, pl, st, acc,
         if status == TRAVEL_REACHED:
             return done, True, wheel
         if status < 0:
-            wheel = wheel._replace(contact=grow_pairs(wheel.contact, -status))
+            wheel = wheel._replace(contact=ct.grow_pair_list(wheel.contact, -status))
             if finish_pending_step(dt, bulk, bc, pl, st, acc, wheel) < 0:
                 raise RuntimeError("contact pair list keeps overflowing")
             done += 1

@@ -51,7 +51,6 @@ from sandrepro.solver.wheel_contact import (
     W_FRICTION,
     W_MAXPEN,
     W_SIZE,
-    ContactData,
     WheelParams,
     refresh_surfaces,
 )
@@ -169,26 +168,16 @@ def _block_model(g: BlockOnRail, pressure, block_width, drag_speed, load_time, t
 
 
 def _block_contact(nodes, seg, node_class, mu, penalty, capture, ext_tol, skin) -> tuple:
-    """:data:`~sandrepro.solver.wheel_contact.ContactData` of the block on the rail.
+    """:data:`~sandrepro.contact.setup.ContactData` of the block on the rail.
 
     Node-to-segment penalty ``penalty * l_trib`` (N/mm), stick stiffness the same,
     no contact damping; no wheel (its candidate list is empty) and no cohesive elements.
     """
     n = nodes.shape[0]
-    work = ct.allocate_pair_work(n, seg.n)
-    cd = ContactData(
-        wheel_nodes=np.zeros(0, np.int64), coef_node=np.zeros(n), k_node=np.zeros(n),
-        kt_node=np.zeros(n), coef_seg=np.full(n, float(penalty)), k_seg=np.zeros(n),
-        kt_seg=np.zeros(n), k_scale=np.ones(n), mu_node=np.zeros(n), l_trib=np.zeros(n),
-        slip_wheel=np.zeros((n, 2)), slip_seg=np.zeros((n, 2)), seg_nodes=seg.nodes,
-        seg_active=seg.active(), seg_excl=seg.excl, seg_class=seg.cls,
-        seg_cohesive=seg.cohesive, node_class=node_class,
-        contact_on=np.array([[False, True], [True, False]]),
-        mu_matrix=np.array([[0.0, mu], [mu, 0.0]]), node_group=np.arange(n, dtype=np.int64),
-        glue=np.full((n, 2), -1, np.int64), coh_alive=np.ones(0, np.bool_),
-        capture=float(capture), ext_tol=float(ext_tol), skin=float(skin), cell_size=0.0,
-        **vars(work), pen_off=np.full((n, 2), -2.0), k_class=np.ones((2, 2)),
-        kt_used=np.zeros(n), contact_damping=0.0,
+    cd = ct.contact_data(
+        node_class=node_class, segments=seg, contact_on=np.array([[False, True], [True, False]]),
+        mu_matrix=np.array([[0.0, mu], [mu, 0.0]]), capture=capture, ext_tol=ext_tol, skin=skin,
+        coef_seg=np.full(n, float(penalty)),
     )
     refresh_surfaces(nodes, np.zeros((0, 4), np.int64), np.zeros(0, np.bool_), cd)
     return cd
