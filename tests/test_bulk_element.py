@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sandrepro.elements import triangle as bk
-from sandrepro.geometry.meshing import mesh_ellipse
+from sandrepro.geometry.particles import mesh_ellipse
 from sandrepro.verify import bulk as vb
 
 E, NU, RHO = 63000.0, 0.22, 2.5e-9

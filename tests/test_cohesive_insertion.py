@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from sandrepro.geometry.cohesive_insertion import cohesive_normals, insert_cohesive
-from sandrepro.geometry.meshing import ParticleSpec, mesh_ellipse, mesh_particles, particle_centres
+from sandrepro.geometry.particles import (
+    ParticleSpec,
+    mesh_ellipse,
+    mesh_particles,
+    particle_centres,
+)
 
 
 @pytest.fixture(scope="module")

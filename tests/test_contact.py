@@ -673,7 +673,7 @@ def test_glue_groups_join_copies_through_intact_elements_only():
 
 
 def test_particle_segments_have_the_solid_on_their_left():
-    from sandrepro.geometry.meshing import mesh_ellipse
+    from sandrepro.geometry.particles import mesh_ellipse
 
     nodes, tri = mesh_ellipse(0.71, 0.71, 0.1)
     mesh = insert_cohesive(nodes, tri)
@@ -690,7 +690,7 @@ def test_particle_segments_have_the_solid_on_their_left():
 def test_jittered_fragmented_particle_on_the_rail_shows_only_jitter_sized_penetration():
     """All cohesive elements deleted, nodes jittered by 5e-4 mm, particle pressed 1e-3 mm
     into the rail: no spurious deep contacts at fragment corners or thin triangles."""
-    from sandrepro.geometry.meshing import mesh_ellipse
+    from sandrepro.geometry.particles import mesh_ellipse
 
     rng = np.random.default_rng(4)
     nodes, tri = mesh_ellipse(1.0, 1.0, 0.1, center=(0.0, 0.5))

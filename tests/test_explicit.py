@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sandrepro.geometry.cohesive_insertion import insert_cohesive
-from sandrepro.geometry.meshing import mesh_ellipse
+from sandrepro.geometry.particles import mesh_ellipse
 from sandrepro.solver.explicit import ACC_N_DELETED, DEFAULT_SAFETY, Model, RigidPlane, Solver
 from sandrepro.verify import bulk as vb
 

@@ -16,7 +16,7 @@ import pytest
 
 from sandrepro import contact as C
 from sandrepro.geometry.cohesive_insertion import insert_cohesive
-from sandrepro.geometry.meshing import mesh_ellipse
+from sandrepro.geometry.particles import mesh_ellipse
 from sandrepro.wheel_rail import stepping
 
 K_N = 63000.0

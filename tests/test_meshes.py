@@ -10,7 +10,7 @@ from sandrepro.geometry.case_layout import (
     rail_mesh,
     single_particle_mesh,
 )
-from sandrepro.geometry.meshing import ParticleSpec
+from sandrepro.geometry.particles import ParticleSpec
 
 COUNT_TOLERANCE = 0.05  # the bound on |ours / paper - 1|
 

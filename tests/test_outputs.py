@@ -8,7 +8,7 @@ import pytest
 import xarray as xr
 
 from sandrepro.geometry.cohesive_insertion import insert_cohesive
-from sandrepro.geometry.meshing import mesh_ellipse
+from sandrepro.geometry.particles import mesh_ellipse
 from sandrepro.solver.explicit import Model, RigidPlane, Solver
 from sandrepro.solver.history import snapshots_dataset, write_netcdf, write_vtu
 

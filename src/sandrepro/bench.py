@@ -53,7 +53,7 @@ DEFAULT_STEPS = 2000
 def build_problem(diameter: float = 10.0, size: float = 0.1, speed: float = 1000.0):
     """Model of the benchmark disc; returns ``(model, mesh)``."""
     from sandrepro.geometry.cohesive_insertion import insert_cohesive
-    from sandrepro.geometry.meshing import mesh_ellipse
+    from sandrepro.geometry.particles import mesh_ellipse
     from sandrepro.solver.explicit import Model
 
     nodes, tri = mesh_ellipse(diameter, diameter, size, boundary_seed_factor=1.0)

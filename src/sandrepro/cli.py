@@ -101,7 +101,7 @@ def cmd_cases(args) -> int:
 
 def cmd_mesh(args) -> int:
     from sandrepro.geometry.case_layout import case_particle_mesh, rail_mesh, single_particle_mesh
-    from sandrepro.geometry.meshing import ParticleSpec
+    from sandrepro.geometry.particles import ParticleSpec
 
     config = _load_config(args.config)
     if args.what == "particle":

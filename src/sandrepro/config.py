@@ -14,7 +14,7 @@ from pathlib import Path
 
 import yaml
 
-from sandrepro.geometry.meshing import ParticleSpec
+from sandrepro.geometry.particles import ParticleSpec
 
 
 class ConfigError(ValueError):

@@ -1,10 +1,10 @@
 """Rule figure_03: Fig. 3, the particle meshes with their CPE3 counts."""
 
-from sandrepro.geometry.case_layout import paper_count
 from sandrepro.figures import fig03_meshes
-from sandrepro.geometry.meshing import ParticleSpec
-from sandrepro.io.mesh_files import read_particle_mesh
+from sandrepro.geometry.case_layout import paper_count
+from sandrepro.geometry.particles import ParticleSpec
 from sandrepro.io.atomic import rule_log
+from sandrepro.io.mesh_files import read_particle_mesh
 
 snakemake = snakemake  # noqa: F821  (injected by Snakemake)
 

@@ -1,9 +1,9 @@
 """Rule mesh_particle: one particle of Table 3 at the configured element size."""
 
 from sandrepro.geometry.case_layout import paper_count, single_particle_mesh
-from sandrepro.geometry.meshing import ParticleSpec
-from sandrepro.io.mesh_files import write_mesh
+from sandrepro.geometry.particles import ParticleSpec
 from sandrepro.io.atomic import atomic_path, rule_log, write_json
+from sandrepro.io.mesh_files import write_mesh
 
 snakemake = snakemake  # noqa: F821  (injected by Snakemake)
 

@@ -30,13 +30,27 @@ zero, and a rigid motion of the element changes nothing. The terms in ``M`` and 
 are of relative size ``d / L``; without them the force couple of a mixed-mode
 opening with ``k_n != k_s`` would not balance.
 
-Tractions, damage and energies per point come from :mod:`sandrepro.materials.traction_separation`
-(``traction`` is inlined into the kernel).
+Dissipation is accumulated in closed form: when the damage of a point rises from
+``D_old`` to ``D`` the element gains ``w (phi(D) - phi(D_old))`` with
+``phi`` the radial-path dissipation density of
+:func:`sandrepro.materials.traction_separation.dissipated_energy_density` at the
+current mode mix.
+On a radial path the sum telescopes to ``w phi(D)``, exactly ``w G_c`` at
+separation, with no time-step error. When an element is deleted the
+recoverable energy it still held (zero at ``D = 1``) is added too, so that work
+= elastic + dissipated stays continuous across deletion. An element whose
+current mid-line is shorter than ``MIN_LENGTH`` (1e-12 mm) is degenerate and
+skipped in that call (state untouched).
+
+Tractions, damage and energies per point come from
+:mod:`sandrepro.materials.traction_separation` (``traction`` is inlined into the kernel).
+The helpers :func:`midline`, :func:`pair_openings` and :func:`add_pair_forces` are
+inlined too (``inline="always"``, the kernel's fast-math flags).
 
 Performance: one thread, 26 885 elements, 2-core Xeon VM: about 0.62 ms per call with
-all elements elastic, about 1.5 ms with every point softening (worst case). Numba's
-cache is keyed on this file only: after editing ``cohesive_law.py`` delete
-``__pycache__/cohesive_*.nbi/.nbc`` (the law is compiled into these kernels).
+all elements elastic, about 1.5 ms with every point softening (worst case). The law is
+compiled into these kernels; numba's cache is keyed on the whole package
+(:mod:`sandrepro.numba_cache`), so an edit of the law recompiles them.
 """
 
 from __future__ import annotations
@@ -53,6 +67,90 @@ DAMAGE_DELETE = 1.0 - 1e-9
 
 #: Mid-line length (mm) below which an element is treated as degenerate and skipped.
 MIN_LENGTH = 1e-12
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def kernel_parameters(params):
+    """Unpack the ``params`` array of :func:`cohesive_forces` into a tuple.
+
+    Returns ``(k_n, k_s, N_max, S_max, G_n, G_s, eta, thickness, damage_delete)``
+    (N/mm^3, N/mm^3, MPa, MPa, N/mm, N/mm, -, mm, -); the deletion threshold is
+    ``DAMAGE_DELETE`` when ``params`` has only eight entries.
+    """
+    k_n = params[0]
+    k_s = params[1]
+    n_max = params[2]
+    s_max = params[3]
+    g_n = params[4]
+    g_s = params[5]
+    eta = params[6]
+    thick = params[7]
+    d_delete = params[8] if params.shape[0] > 8 else DAMAGE_DELETE
+    return k_n, k_s, n_max, s_max, g_n, g_s, eta, thick, d_delete
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def midline(x, i1, i2, i3, i4):
+    """Mid-line vector ``m_2 - m_1`` (mm, two components) and its length ``L`` (mm)."""
+    tx = 0.5 * (x[i2, 0] + x[i3, 0] - x[i1, 0] - x[i4, 0])
+    ty = 0.5 * (x[i2, 1] + x[i3, 1] - x[i1, 1] - x[i4, 1])
+    return tx, ty, math.sqrt(tx * tx + ty * ty)
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def pair_openings(x, i1, i2, i3, i4, tx, ty, inv_length):
+    """Element frame and the openings of the two node pairs (top minus bottom).
+
+    ``(tx, ty)`` is the mid-line vector of :func:`midline` (mm) and ``inv_length``
+    its inverse length (1/mm). Returns ``((t_x, t_y, n_x, n_y), d_n1, d_s1, d_n2,
+    d_s2)``: the unit tangent and normal (-) and the normal and shear openings of
+    pairs (1, 4) and (2, 3) (mm).
+    """
+    tx *= inv_length
+    ty *= inv_length
+    nx = -ty
+    ny = tx
+    ax = x[i4, 0] - x[i1, 0]
+    ay = x[i4, 1] - x[i1, 1]
+    bx = x[i3, 0] - x[i2, 0]
+    by = x[i3, 1] - x[i2, 1]
+    dn1 = ax * nx + ay * ny
+    ds1 = ax * tx + ay * ty
+    dn2 = bx * nx + by * ny
+    ds2 = bx * tx + by * ty
+    return (tx, ty, nx, ny), dn1, ds1, dn2, ds2
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def add_pair_forces(force, i1, i2, i3, i4, w, ee, inv_length, frame, point1, point2):
+    """Add the nodal forces (N) of one element to ``force`` (module docstring).
+
+    ``w`` is the point weight (mm^2), ``ee`` the element's recoverable energy (mJ),
+    ``inv_length`` the inverse mid-line length (1/mm), ``frame`` the
+    ``(t_x, t_y, n_x, n_y)`` of :func:`pair_openings`, and ``point1``, ``point2`` the
+    ``(t_n, t_s, d_n, d_s)`` (MPa, MPa, mm, mm) of the two integration points.
+    """
+    tx, ty, nx, ny = frame
+    tn1, ts1, dn1, ds1 = point1
+    tn2, ts2, dn2, ds2 = point2
+    # Traction vectors (MPa) times weight (mm^2): direct pair forces (N).
+    f1x = w * (tn1 * nx + ts1 * tx)
+    f1y = w * (tn1 * ny + ts1 * ty)
+    f2x = w * (tn2 * nx + ts2 * tx)
+    f2y = w * (tn2 * ny + ts2 * ty)
+    # Frame rotation (dE/dtheta) and current-length terms.
+    mom = w * (ts1 * dn1 - tn1 * ds1 + ts2 * dn2 - tn2 * ds2)
+    inv = 0.5 * inv_length
+    gx = (mom * nx + ee * tx) * inv
+    gy = (mom * ny + ee * ty) * inv
+    force[i1, 0] += f1x + gx
+    force[i1, 1] += f1y + gy
+    force[i4, 0] += -f1x + gx
+    force[i4, 1] += -f1y + gy
+    force[i2, 0] += f2x - gx
+    force[i2, 1] += f2y - gy
+    force[i3, 0] += -f2x - gx
+    force[i3, 1] += -f2y - gy
 
 
 @numba.njit(cache=True, fastmath={"contract"})
@@ -90,29 +188,8 @@ def cohesive_forces(x, cohesive, deleted, history, damage, params, force, dissip
         Recoverable energy of all intact elements after the update (mJ).
     newly_deleted : int
         Number of elements deleted in this call.
-
-    Notes
-    -----
-    Dissipation is accumulated in closed form: when the damage of a point rises from
-    ``D_old`` to ``D`` the element gains ``w (phi(D) - phi(D_old))`` with
-    ``phi`` the radial-path dissipation density of
-    :func:`sandrepro.materials.traction_separation.dissipated_energy_density` at the current mode mix.
-    On a radial path the sum telescopes to ``w phi(D)``, exactly ``w G_c`` at
-    separation, with no time-step error. When an element is deleted the
-    recoverable energy it still held (zero at ``D = 1``) is added too, so that work
-    = elastic + dissipated stays continuous across deletion. An element whose
-    current mid-line is shorter than ``MIN_LENGTH`` (1e-12 mm) is degenerate and
-    skipped in that call (state untouched).
     """
-    k_n = params[0]
-    k_s = params[1]
-    n_max = params[2]
-    s_max = params[3]
-    g_n = params[4]
-    g_s = params[5]
-    eta = params[6]
-    thick = params[7]
-    d_delete = params[8] if params.shape[0] > 8 else DAMAGE_DELETE
+    k_n, k_s, n_max, s_max, g_n, g_s, eta, thick, d_delete = kernel_parameters(params)
     energy = 0.0
     newly = 0
     for e in range(cohesive.shape[0]):
@@ -123,33 +200,11 @@ def cohesive_forces(x, cohesive, deleted, history, damage, params, force, dissip
         i2 = numba.uint64(cohesive[e, 1])
         i3 = numba.uint64(cohesive[e, 2])
         i4 = numba.uint64(cohesive[e, 3])
-        x1 = x[i1, 0]
-        y1 = x[i1, 1]
-        x2 = x[i2, 0]
-        y2 = x[i2, 1]
-        x3 = x[i3, 0]
-        y3 = x[i3, 1]
-        x4 = x[i4, 0]
-        y4 = x[i4, 1]
-        tx = 0.5 * (x2 + x3 - x1 - x4)
-        ty = 0.5 * (y2 + y3 - y1 - y4)
-        length = math.sqrt(tx * tx + ty * ty)
+        tx, ty, length = midline(x, i1, i2, i3, i4)
         if length <= MIN_LENGTH:
             continue
         inv_length = 1.0 / length
-        tx *= inv_length
-        ty *= inv_length
-        nx = -ty
-        ny = tx
-        # Openings at the two node pairs, top minus bottom.
-        ax = x4 - x1
-        ay = y4 - y1
-        bx = x3 - x2
-        by = y3 - y2
-        dn1 = ax * nx + ay * ny
-        ds1 = ax * tx + ay * ty
-        dn2 = bx * nx + by * ny
-        ds2 = bx * tx + by * ty
+        frame, dn1, ds1, dn2, ds2 = pair_openings(x, i1, i2, i3, i4, tx, ty, inv_length)
         tn1, ts1, h1, dm1, dphi1 = traction(
             dn1, ds1, history[e, 0], damage[e, 0], k_n, k_s, n_max, s_max, g_n, g_s, eta
         )
@@ -164,7 +219,7 @@ def cohesive_forces(x, cohesive, deleted, history, damage, params, force, dissip
         if dphi1 != 0.0 or dphi2 != 0.0:
             dissipated[e] += w * (dphi1 + dphi2)
         # Recoverable energy w (psi_1 + psi_2); for this secant law psi = t . d / 2,
-        # identical to cohesive_law.elastic_energy_density.
+        # identical to traction_separation.elastic_energy_density.
         ee = 0.5 * w * (tn1 * dn1 + ts1 * ds1 + tn2 * dn2 + ts2 * ds2)
         if dm1 >= d_delete and dm2 >= d_delete:
             deleted[e] = 1
@@ -172,24 +227,8 @@ def cohesive_forces(x, cohesive, deleted, history, damage, params, force, dissip
             dissipated[e] += ee
             continue
         energy += ee
-        # Traction vectors (MPa) times weight (mm^2): direct pair forces (N).
-        f1x = w * (tn1 * nx + ts1 * tx)
-        f1y = w * (tn1 * ny + ts1 * ty)
-        f2x = w * (tn2 * nx + ts2 * tx)
-        f2y = w * (tn2 * ny + ts2 * ty)
-        # Frame rotation (dE/dtheta) and current-length terms.
-        mom = w * (ts1 * dn1 - tn1 * ds1 + ts2 * dn2 - tn2 * ds2)
-        inv = 0.5 * inv_length
-        gx = (mom * nx + ee * tx) * inv
-        gy = (mom * ny + ee * ty) * inv
-        force[i1, 0] += f1x + gx
-        force[i1, 1] += f1y + gy
-        force[i4, 0] += -f1x + gx
-        force[i4, 1] += -f1y + gy
-        force[i2, 0] += f2x - gx
-        force[i2, 1] += f2y - gy
-        force[i3, 0] += -f2x - gx
-        force[i3, 1] += -f2y - gy
+        add_pair_forces(force, i1, i2, i3, i4, w, ee, inv_length, frame,
+                        (tn1, ts1, dn1, ds1), (tn2, ts2, dn2, ds2))
     return energy, newly
 
 

@@ -50,6 +50,28 @@ compression. Its nodal force is ``f_a = q t dA/dx_a`` and its dissipated power i
 plane-strain P-wave speed and ``L_e`` the element characteristic length; the
 kernel takes the two products as precomputed per-element coefficients
 ``visc[e] = (b1 rho c_d L_e t, b2^2 rho L_e^2 t)``.
+
+One triangle, numpy equivalent
+------------------------------
+With ``X`` and ``V`` its (3, 2) current positions and velocities, ``g`` its (3, 2)
+reference gradients and ``vol`` its reference volume (:func:`triangle_force`)::
+
+    F = X.T @ g                                  # 2 x 2
+    c, s = F[0,0] + F[1,1], F[1,0] - F[0,1]
+    R = np.array([[c, -s], [s, c]]) / np.hypot(c, s)
+    e = R.T @ F - np.eye(2)                      # Biot strain, symmetric
+    T = lam * np.trace(e) * np.eye(2) + 2 * mu * e
+    f_int = vol * g @ (R @ T).T                  # (3, 2): f_a = vol P g_a
+    dA = 0.5 * np.array([[X[1,1]-X[2,1], X[2,0]-X[1,0]],
+                         [X[2,1]-X[0,1], X[0,0]-X[2,0]],
+                         [X[0,1]-X[1,1], X[1,0]-X[0,0]]])   # dA/dx_a
+    A = 0.5 * ((X[1,0]-X[0,0])*(X[2,1]-X[0,1]) - (X[2,0]-X[0,0])*(X[1,1]-X[0,1]))
+    Adot = np.sum(dA * V)
+    rate = Adot / A
+    q_t = visc[0] * rate + visc[1] * rate * abs(min(rate, 0))  # q * t
+    f_int += q_t * dA
+    energy = vol * (0.5 * lam * np.trace(e)**2 + mu * np.sum(e * e))
+    power = q_t * Adot
 """
 
 from __future__ import annotations
@@ -322,6 +344,7 @@ def triangle_force(x1, y1, x2, y2, x3, y3, vx1, vy1, vx2, vy2, vx3, vy3,
         forces ``f_int = dW/dx + f_visc`` (N, the force the element exerts on a node is
         ``-f_int``), strain energy (mJ), viscous power (mJ/s), ``q t`` (N/mm), current
         area (mm^2) and area rate (mm^2/s).
+
     """
     f11 = x1 * g1x + x2 * g2x + x3 * g3x
     f12 = x1 * g1y + x2 * g2y + x3 * g3y
@@ -366,6 +389,59 @@ def triangle_force(x1, y1, x2, y2, x3, y3, vx1, vy1, vx2, vy2, vx3, vy3,
             p11 * g3x + p12 * g3y + qt * ax3,
             p21 * g3x + p22 * g3y + qt * ay3,
             energy, power, qt, area, adot)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def viscous_step_work(visc_state, e, qt, area, adot, dt):
+    """Trapezoidal viscous work (mJ) of triangle ``e`` over the step; store its new state.
+
+    ``qt`` (N/mm), ``area`` (mm^2) and ``adot`` (mm^2/s) are the current values from
+    :func:`triangle_force`, ``dt`` (s) the increment; ``visc_state[e]`` holds
+    ``[q t, A]`` of the previous call on entry and the current ones on exit. The work is
+    ``(qt_old (2 (A - A_old) - dt A') + qt dt A') / 2`` (see :func:`internal_forces`).
+    """
+    s1 = dt * adot
+    work = 0.5 * (visc_state[e, 0] * (2.0 * (area - visc_state[e, 1]) - s1) + qt * s1)
+    visc_state[e, 0] = qt
+    visc_state[e, 1] = area
+    return work
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def kick_drift_triangle(x, v, force, inv_mass, dt, i, j, k):
+    """Central-difference update of the corners ``i, j, k`` of an owned triangle.
+
+    ``v += dt * force * inv_mass``, then ``x += dt * v`` (mm/s, mm), written to ``v``
+    and ``x``; returns the new ``(x1, y1, x2, y2, x3, y3, vx1, vy1, vx2, vy2, vx3,
+    vy3)``. Keep the statement order (all velocities, all positions, then the
+    stores): with reassociation allowed (``FASTMATH``) LLVM orders the terms of a sum
+    by the order of their loads, so another order changes the last bits of the forces.
+    """
+    vx1 = v[i, 0] + dt * force[i, 0] * inv_mass[i, 0]
+    vy1 = v[i, 1] + dt * force[i, 1] * inv_mass[i, 1]
+    vx2 = v[j, 0] + dt * force[j, 0] * inv_mass[j, 0]
+    vy2 = v[j, 1] + dt * force[j, 1] * inv_mass[j, 1]
+    vx3 = v[k, 0] + dt * force[k, 0] * inv_mass[k, 0]
+    vy3 = v[k, 1] + dt * force[k, 1] * inv_mass[k, 1]
+    x1 = x[i, 0] + dt * vx1
+    y1 = x[i, 1] + dt * vy1
+    x2 = x[j, 0] + dt * vx2
+    y2 = x[j, 1] + dt * vy2
+    x3 = x[k, 0] + dt * vx3
+    y3 = x[k, 1] + dt * vy3
+    v[i, 0] = vx1
+    v[i, 1] = vy1
+    v[j, 0] = vx2
+    v[j, 1] = vy2
+    v[k, 0] = vx3
+    v[k, 1] = vy3
+    x[i, 0] = x1
+    x[i, 1] = y1
+    x[j, 0] = x2
+    x[j, 1] = y2
+    x[k, 0] = x3
+    x[k, 1] = y3
+    return x1, y1, x2, y2, x3, y3, vx1, vy1, vx2, vy2, vx3, vy3
 
 
 @numba.njit(cache=True, parallel=True, fastmath=FASTMATH)
@@ -421,26 +497,8 @@ def internal_forces(x, v, triangles, grad, vol, material_id, lame_table, visc, c
 
     Notes
     -----
-    numpy equivalent (one triangle, ``X`` and ``V`` its (3, 2) current positions
-    and velocities, ``g`` its (3, 2) reference gradients)::
-
-        F = X.T @ g                                  # 2 x 2
-        c, s = F[0,0] + F[1,1], F[1,0] - F[0,1]
-        R = np.array([[c, -s], [s, c]]) / np.hypot(c, s)
-        e = R.T @ F - np.eye(2)                      # Biot strain, symmetric
-        T = lam * np.trace(e) * np.eye(2) + 2 * mu * e
-        f_int = vol * g @ (R @ T).T                  # (3, 2): f_a = vol P g_a
-        dA = 0.5 * np.array([[X[1,1]-X[2,1], X[2,0]-X[1,0]],
-                             [X[2,1]-X[0,1], X[0,0]-X[2,0]],
-                             [X[0,1]-X[1,1], X[1,0]-X[0,0]]])   # dA/dx_a
-        A = 0.5 * ((X[1,0]-X[0,0])*(X[2,1]-X[0,1]) - (X[2,0]-X[0,0])*(X[1,1]-X[0,1]))
-        Adot = np.sum(dA * V)
-        rate = Adot / A
-        q_t = visc[0] * rate + visc[1] * rate * abs(min(rate, 0))  # q * t
-        f_int += q_t * dA
-        force[tri] -= f_int
-        energy = vol * (0.5 * lam * np.trace(e)**2 + mu * np.sum(e * e))
-        power = q_t * Adot
+    numpy equivalent: the module docstring's one-triangle expressions, then
+    ``force[tri] -= f_int`` for every triangle ``tri``.
     """
     energy = 0.0
     power = 0.0
@@ -456,12 +514,7 @@ def internal_forces(x, v, triangles, grad, vol, material_id, lame_table, visc, c
                                grad[e, 0], grad[e, 1], grad[e, 2], grad[e, 3],
                                grad[e, 4], grad[e, 5], vol[e],
                                lame_table[mat, 0], lame_table[mat, 1], visc[e, 0], visc[e, 1])
-            qt = r[8]
-            area = r[9]
-            s1 = dt * r[10]
-            work += 0.5 * (visc_state[e, 0] * (2.0 * (area - visc_state[e, 1]) - s1) + qt * s1)
-            visc_state[e, 0] = qt
-            visc_state[e, 1] = area
+            work += viscous_step_work(visc_state, e, r[8], r[9], r[10], dt)
             force[i, 0] -= r[0]
             force[i, 1] -= r[1]
             force[j, 0] -= r[2]
@@ -520,30 +573,8 @@ def owned_update_and_forces(x, v, force, inv_mass, dt, triangles, grad, vol, mat
         i = triangles[e, 0]
         j = triangles[e, 1]
         k = triangles[e, 2]
-        vx1 = v[i, 0] + dt * force[i, 0] * inv_mass[i, 0]
-        vy1 = v[i, 1] + dt * force[i, 1] * inv_mass[i, 1]
-        vx2 = v[j, 0] + dt * force[j, 0] * inv_mass[j, 0]
-        vy2 = v[j, 1] + dt * force[j, 1] * inv_mass[j, 1]
-        vx3 = v[k, 0] + dt * force[k, 0] * inv_mass[k, 0]
-        vy3 = v[k, 1] + dt * force[k, 1] * inv_mass[k, 1]
-        x1 = x[i, 0] + dt * vx1
-        y1 = x[i, 1] + dt * vy1
-        x2 = x[j, 0] + dt * vx2
-        y2 = x[j, 1] + dt * vy2
-        x3 = x[k, 0] + dt * vx3
-        y3 = x[k, 1] + dt * vy3
-        v[i, 0] = vx1
-        v[i, 1] = vy1
-        v[j, 0] = vx2
-        v[j, 1] = vy2
-        v[k, 0] = vx3
-        v[k, 1] = vy3
-        x[i, 0] = x1
-        x[i, 1] = y1
-        x[j, 0] = x2
-        x[j, 1] = y2
-        x[k, 0] = x3
-        x[k, 1] = y3
+        x1, y1, x2, y2, x3, y3, vx1, vy1, vx2, vy2, vx3, vy3 = kick_drift_triangle(
+            x, v, force, inv_mass, dt, i, j, k)
         mat = material_id[e]
         r = triangle_force(x1, y1, x2, y2, x3, y3, vx1, vy1, vx2, vy2, vx3, vy3,
                            grad[e, 0], grad[e, 1], grad[e, 2], grad[e, 3], grad[e, 4],
@@ -555,12 +586,7 @@ def owned_update_and_forces(x, v, force, inv_mass, dt, triangles, grad, vol, mat
         force[j, 1] = -r[3]
         force[k, 0] = -r[4]
         force[k, 1] = -r[5]
-        qt = r[8]
-        area = r[9]
-        s1 = dt * r[10]
-        work += 0.5 * (visc_state[e, 0] * (2.0 * (area - visc_state[e, 1]) - s1) + qt * s1)
-        visc_state[e, 0] = qt
-        visc_state[e, 1] = area
+        work += viscous_step_work(visc_state, e, r[8], r[9], r[10], dt)
         energy += r[6]
         power += r[7]
     return energy, power, work

@@ -1,20 +1,15 @@
 """Meshes of the configured paper cases: particles placed on the rail, and the rail.
 
 Thin glue between the validated config (:mod:`sandrepro.config`) and the meshers
-(:mod:`sandrepro.geometry.meshing`). Lengths in mm.
+(:mod:`sandrepro.geometry.particles`, :mod:`sandrepro.geometry.rail`). Lengths in mm.
 """
 
 from __future__ import annotations
 
-from sandrepro.config import Case, get_case
+from sandrepro.config import Case, cases, get_case
 from sandrepro.geometry.cohesive_insertion import CohesiveMesh
-from sandrepro.geometry.meshing import (
-    ParticleSpec,
-    RailMesh,
-    mesh_particles,
-    mesh_rail,
-    particle_centres,
-)
+from sandrepro.geometry.particles import ParticleSpec, mesh_particles, particle_centres
+from sandrepro.geometry.rail import RailMesh, mesh_rail
 
 #: Table 3 of the paper: (label, full major axis, full minor axis, CPE3 count at 0.1 mm).
 TABLE3 = (
@@ -87,8 +82,6 @@ def particle_label(spec: ParticleSpec) -> str:
 
 def configured_particles(config: dict) -> dict[str, ParticleSpec]:
     """Every distinct particle shape used by the configured cases, by label."""
-    from sandrepro.config import cases
-
     out: dict[str, ParticleSpec] = {}
     for case in cases(config).values():
         for spec in case.particles:

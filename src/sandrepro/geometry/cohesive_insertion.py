@@ -22,9 +22,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sandrepro.geometry.triangle_mesh import TriangleMeshCounts, orient_counterclockwise
+
 
 @dataclass(frozen=True)
-class CohesiveMesh:
+class CohesiveMesh(TriangleMeshCounts):
     """A particle mesh with cohesive elements on its interior edges.
 
     Attributes
@@ -46,32 +48,12 @@ class CohesiveMesh:
     boundary_edges: np.ndarray
 
     @property
-    def n_nodes(self) -> int:
-        return int(self.nodes.shape[0])
-
-    @property
-    def n_triangles(self) -> int:
-        return int(self.triangles.shape[0])
-
-    @property
     def n_cohesive(self) -> int:
         return int(self.cohesive.shape[0])
 
     @property
     def n_particles(self) -> int:
         return int(self.triangle_particle.max()) + 1 if self.n_triangles else 0
-
-
-def orient_counterclockwise(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """Return ``triangles`` with every row reordered to positive (counter-clockwise) area."""
-    tri = np.array(triangles, dtype=np.int64, copy=True)
-    p = nodes[tri]
-    cross = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 2, 0] - p[:, 0, 0]) * (
-        p[:, 1, 1] - p[:, 0, 1]
-    )
-    flip = cross < 0
-    tri[flip, 1], tri[flip, 2] = tri[flip, 2].copy(), tri[flip, 1].copy()
-    return tri
 
 
 def insert_cohesive(

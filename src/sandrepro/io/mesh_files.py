@@ -17,7 +17,7 @@ import meshio
 import numpy as np
 
 from sandrepro.geometry.cohesive_insertion import CohesiveMesh
-from sandrepro.geometry.meshing import RailMesh
+from sandrepro.geometry.rail import RailMesh
 
 PARAVIEW_SUFFIXES = (".vtu",)
 ABAQUS_SUFFIX = ".inp"

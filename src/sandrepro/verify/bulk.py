@@ -78,7 +78,7 @@ def mesh_rectangle(length: float, height: float, size: float) -> tuple[np.ndarra
     """Frontal-Delaunay triangle mesh of ``[0, length] x [-height/2, height/2]`` (mm)."""
     import gmsh
 
-    from sandrepro.geometry.cohesive_insertion import orient_counterclockwise
+    from sandrepro.geometry.triangle_mesh import orient_counterclockwise
 
     owns = not gmsh.isInitialized()
     if owns:
@@ -161,7 +161,7 @@ def patch(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QUARTZ[
     diameter, size : disc diameter and element size, mm.
     strain : magnitude of the displacement gradient ``H`` (-).
     """
-    from sandrepro.geometry.meshing import mesh_ellipse
+    from sandrepro.geometry.particles import mesh_ellipse
 
     nodes, tri = mesh_ellipse(diameter, diameter, size)
     arr = _bulk_arrays(nodes, tri, E, nu, rho)
@@ -243,7 +243,7 @@ def rigid_rotation(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float 
                    diameter: float = 1.0, size: float = 0.1, angle_deg: float = 90.0,
                    stretch: float = 1e-3) -> dict:
     """Rigid rotation of a disc mesh: zero stress, zero force; objectivity of a pre-stretch."""
-    from sandrepro.geometry.meshing import mesh_ellipse
+    from sandrepro.geometry.particles import mesh_ellipse
 
     nodes, tri = mesh_ellipse(diameter, diameter, size)
     arr = _bulk_arrays(nodes, tri, E, nu, rho)
@@ -375,7 +375,7 @@ def energy(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QUARTZ
     spin : rigid angular velocity, rad/s (the disc turns by ``spin * t``).
     steps : number of steps.
     """
-    from sandrepro.geometry.meshing import mesh_ellipse
+    from sandrepro.geometry.particles import mesh_ellipse
     from sandrepro.solver.explicit import Model, Solver
 
     nodes, tri = mesh_ellipse(diameter, diameter, size)
@@ -442,7 +442,7 @@ def stable_increment(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"],
     factor) should not be far below it either (within 35 %).
     """
     from sandrepro.geometry.cohesive_insertion import insert_cohesive
-    from sandrepro.geometry.meshing import mesh_ellipse
+    from sandrepro.geometry.particles import mesh_ellipse
     from sandrepro.solver.explicit import Model, Solver
 
     nodes, tri = mesh_ellipse(diameter, diameter, size)

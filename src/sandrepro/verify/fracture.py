@@ -88,7 +88,7 @@ def brazilian_disc(E: float = 63000.0, nu: float = 0.22, rho: float = 2.5e-9,
     output_every : steps between load samples.
     """
     from sandrepro.geometry.cohesive_insertion import insert_cohesive
-    from sandrepro.geometry.meshing import mesh_ellipse
+    from sandrepro.geometry.particles import mesh_ellipse
     from sandrepro.materials.traction_separation import params_array
     from sandrepro.solver.explicit import ACC_N_DELETED, Model, RigidPlane, Solver
 
