@@ -20,7 +20,7 @@ LAM, MU = vb.lame(E, NU)
 @pytest.fixture(scope="module")
 def disc():
     nodes, tri = mesh_ellipse(1.0, 1.0, 0.2)
-    return nodes, tri, vb._bulk_arrays(nodes, tri, E, NU, RHO)
+    return nodes, tri, vb.bulk_arrays(nodes, tri, E, NU, RHO)
 
 
 def _checks_pass(res):
@@ -53,7 +53,7 @@ def test_stress_is_objective_for_any_rotation(angle):
 def test_small_strain_response_is_plane_strain_hooke():
     """Uniaxial strain eps: s_xx = (lam + 2 mu) eps, s_yy = s_zz = lam eps (rel. 1e-4 at 1e-5)."""
     nodes, tri = mesh_ellipse(1.0, 1.0, 0.25)
-    arr = vb._bulk_arrays(nodes, tri, E, NU, RHO)
+    arr = vb.bulk_arrays(nodes, tri, E, NU, RHO)
     eps = 1e-5
     x = nodes.copy()
     x[:, 0] *= 1 + eps
@@ -86,7 +86,7 @@ def test_kernel_matches_its_numpy_equivalent(disc):
     rng = np.random.default_rng(2)
     x = nodes + 0.01 * rng.standard_normal(nodes.shape)
     v = 1e3 * rng.standard_normal(nodes.shape)
-    arr_v = vb._bulk_arrays(nodes, tri, E, NU, RHO, b=(0.06, 1.2))
+    arr_v = vb.bulk_arrays(nodes, tri, E, NU, RHO, b=(0.06, 1.2))
     f_kernel = np.zeros_like(x)
     e_k, p_k, _ = bk.internal_forces(x, v, arr_v["tri"], arr_v["grad"], arr_v["vol"],
                                      arr_v["mid"], arr_v["lame"], arr_v["visc"], arr_v["ptr"],
@@ -123,8 +123,8 @@ def test_bulk_viscosity_opposes_volume_change():
     """Expanding or compressing a triangle: viscous power > 0, force resists the rate."""
     nodes = np.array([[0.0, 0.0], [0.1, 0.0], [0.05, 0.08]])
     tri = np.array([[0, 1, 2]])
-    arr = vb._bulk_arrays(nodes, tri, E, NU, RHO, b=(0.06, 1.2))
-    arr_lin = vb._bulk_arrays(nodes, tri, E, NU, RHO, b=(0.06, 0.0))
+    arr = vb.bulk_arrays(nodes, tri, E, NU, RHO, b=(0.06, 1.2))
+    arr_lin = vb.bulk_arrays(nodes, tri, E, NU, RHO, b=(0.06, 0.0))
     c = nodes.mean(axis=0)
     for sign in (1.0, -1.0):
         v = sign * 1e3 * (nodes - c)  # uniform dilatation rate 2e3 sign (1/s)
@@ -176,7 +176,7 @@ def test_stable_increment_of_an_equilateral_triangle():
 def test_colouring_makes_forces_independent_of_thread_count():
     """Shared-node mesh, several colours: the same forces on 1 and 2 threads."""
     nodes, tri = mesh_ellipse(2.0, 2.0, 0.1)
-    arr = vb._bulk_arrays(nodes, tri, E, NU, RHO, b=(0.06, 1.2))
+    arr = vb.bulk_arrays(nodes, tri, E, NU, RHO, b=(0.06, 1.2))
     assert arr["ptr"].size - 1 > 1  # a conforming mesh needs several colours
     order = arr["order"]
     # every colour touches each node at most once

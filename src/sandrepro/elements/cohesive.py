@@ -269,9 +269,8 @@ def cohesive_stiffness_dt(x, cohesive, nodal_mass, params):
         i2 = cohesive[e, 1]
         i3 = cohesive[e, 2]
         i4 = cohesive[e, 3]
-        tx = 0.5 * (x[i2, 0] + x[i3, 0] - x[i1, 0] - x[i4, 0])
-        ty = 0.5 * (x[i2, 1] + x[i3, 1] - x[i1, 1] - x[i4, 1])
-        spring = k * 0.5 * math.sqrt(tx * tx + ty * ty) * thick
+        length = midline(x, i1, i2, i3, i4)[2]
+        spring = k * 0.5 * length * thick
         # omega^2 = k (1/m_a + 1/m_b) = k (m_a + m_b) / (m_a m_b)
         ma = nodal_mass[i1]
         mb = nodal_mass[i4]

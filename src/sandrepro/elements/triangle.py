@@ -408,6 +408,17 @@ def viscous_step_work(visc_state, e, qt, area, adot, dt):
 
 
 @numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def store_corners(a, i, j, k, a1x, a1y, a2x, a2y, a3x, a3y):
+    """Write the 2-vectors of corners ``i, j, k`` into the (n, 2) nodal array ``a``."""
+    a[i, 0] = a1x
+    a[i, 1] = a1y
+    a[j, 0] = a2x
+    a[j, 1] = a2y
+    a[k, 0] = a3x
+    a[k, 1] = a3y
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
 def kick_drift_triangle(x, v, force, inv_mass, dt, i, j, k):
     """Central-difference update of the corners ``i, j, k`` of an owned triangle.
 
@@ -429,18 +440,8 @@ def kick_drift_triangle(x, v, force, inv_mass, dt, i, j, k):
     y2 = x[j, 1] + dt * vy2
     x3 = x[k, 0] + dt * vx3
     y3 = x[k, 1] + dt * vy3
-    v[i, 0] = vx1
-    v[i, 1] = vy1
-    v[j, 0] = vx2
-    v[j, 1] = vy2
-    v[k, 0] = vx3
-    v[k, 1] = vy3
-    x[i, 0] = x1
-    x[i, 1] = y1
-    x[j, 0] = x2
-    x[j, 1] = y2
-    x[k, 0] = x3
-    x[k, 1] = y3
+    store_corners(v, i, j, k, vx1, vy1, vx2, vy2, vx3, vy3)
+    store_corners(x, i, j, k, x1, y1, x2, y2, x3, y3)
     return x1, y1, x2, y2, x3, y3, vx1, vy1, vx2, vy2, vx3, vy3
 
 

@@ -34,6 +34,12 @@ import math
 
 import numpy as np
 
+from sandrepro.elements import triangle as bk
+from sandrepro.geometry.cohesive_insertion import insert_cohesive
+from sandrepro.geometry.gmsh_session import gmsh_session, triangles_from_gmsh
+from sandrepro.geometry.particles import mesh_ellipse
+from sandrepro.geometry.triangle_mesh import orient_counterclockwise
+from sandrepro.solver.explicit import Model, Solver, initialize
 from sandrepro.verify import check, register, result
 
 QUARTZ = {"E": 63000.0, "nu": 0.22, "rho": 2.5e-9}
@@ -76,43 +82,19 @@ def boundary_nodes(triangles: np.ndarray) -> np.ndarray:
 
 def mesh_rectangle(length: float, height: float, size: float) -> tuple[np.ndarray, np.ndarray]:
     """Frontal-Delaunay triangle mesh of ``[0, length] x [-height/2, height/2]`` (mm)."""
-    import gmsh
-
-    from sandrepro.geometry.triangle_mesh import orient_counterclockwise
-
-    owns = not gmsh.isInitialized()
-    if owns:
-        gmsh.initialize(readConfigFiles=False)
-    gmsh.option.setNumber("General.Terminal", 0)
-    gmsh.model.add("strip")
-    try:
+    with gmsh_session("strip") as gmsh:
         gmsh.model.occ.addRectangle(0.0, -height / 2, 0.0, length, height)
         gmsh.model.occ.synchronize()
         gmsh.option.setNumber("Mesh.MeshSizeMin", size)
         gmsh.option.setNumber("Mesh.MeshSizeMax", size)
         gmsh.option.setNumber("Mesh.Algorithm", 6)
         gmsh.model.mesh.generate(2)
-        tags, coords, _ = gmsh.model.mesh.getNodes()
-        order = np.argsort(tags)
-        xy = coords.reshape(-1, 3)[order, :2]
-        types, _, conn = gmsh.model.mesh.getElements(2)
-        tri = np.concatenate([c for t, c in zip(types, conn) if t == 2])
-        tri = np.searchsorted(tags[order], tri).reshape(-1, 3)
-    finally:
-        gmsh.model.remove()
-        if owns:
-            gmsh.finalize()
-    used = np.unique(tri)
-    remap = -np.ones(xy.shape[0], np.int64)
-    remap[used] = np.arange(used.size)
-    nodes = xy[used].copy()
-    return nodes, orient_counterclockwise(nodes, remap[tri])
+        nodes, tri = triangles_from_gmsh(gmsh)
+    return nodes, orient_counterclockwise(nodes, tri)
 
 
-def _bulk_arrays(nodes, triangles, E, nu, rho, thickness=1.0, b=(0.0, 0.0)):
+def bulk_arrays(nodes, triangles, E, nu, rho, thickness=1.0, b=(0.0, 0.0)):
     """Colour-ordered bulk arrays for direct kernel calls."""
-    from sandrepro.elements import triangle as bk
-
     n = nodes.shape[0]
     order, ptr = bk.greedy_colouring(triangles, n)
     tri = np.ascontiguousarray(triangles[order])
@@ -128,8 +110,6 @@ def _bulk_arrays(nodes, triangles, E, nu, rho, thickness=1.0, b=(0.0, 0.0)):
 
 def internal_force(arr, x, v=None):
     """Nodal internal force ``f_int`` (N, the negative of the force on the nodes)."""
-    from sandrepro.elements import triangle as bk
-
     f = np.zeros_like(x)
     v = np.zeros_like(x) if v is None else v
     energy, _, _ = bk.internal_forces(x, v, arr["tri"], arr["grad"], arr["vol"], arr["mid"],
@@ -139,8 +119,6 @@ def internal_force(arr, x, v=None):
 
 
 def element_stress(arr, x):
-    from sandrepro.elements import triangle as bk
-
     s, _, _ = bk.element_stress(x, arr["tri"], arr["grad"], arr["mid"], arr["lame"])
     return s
 
@@ -161,10 +139,8 @@ def patch(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QUARTZ[
     diameter, size : disc diameter and element size, mm.
     strain : magnitude of the displacement gradient ``H`` (-).
     """
-    from sandrepro.geometry.particles import mesh_ellipse
-
     nodes, tri = mesh_ellipse(diameter, diameter, size)
-    arr = _bulk_arrays(nodes, tri, E, nu, rho)
+    arr = bulk_arrays(nodes, tri, E, nu, rho)
     H = strain * np.array([[1.0, 0.4], [-0.7, -0.6]])
     x = nodes + nodes @ H.T
     f, _ = internal_force(arr, x)
@@ -202,8 +178,6 @@ def _dynamic_relaxation_patch(arr, nodes, H, bnd, interior, E, nu, rho, tol=1e-1
     damping chosen from the lowest mode estimate (Rayleigh quotient of the
     current residual); stops when the residual is ``tol`` times the boundary force.
     """
-    from sandrepro.elements import triangle as bk
-
     n = nodes.shape[0]
     mass = bk.lumped_mass(arr["tri"], arr["area"], np.full(arr["tri"].shape[0], rho), 1.0, n)
     u_exact = nodes @ H.T
@@ -243,10 +217,8 @@ def rigid_rotation(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float 
                    diameter: float = 1.0, size: float = 0.1, angle_deg: float = 90.0,
                    stretch: float = 1e-3) -> dict:
     """Rigid rotation of a disc mesh: zero stress, zero force; objectivity of a pre-stretch."""
-    from sandrepro.geometry.particles import mesh_ellipse
-
     nodes, tri = mesh_ellipse(diameter, diameter, size)
-    arr = _bulk_arrays(nodes, tri, E, nu, rho)
+    arr = bulk_arrays(nodes, tri, E, nu, rho)
     th = math.radians(angle_deg)
     R = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
     shift = np.array([3.0, -2.0])
@@ -306,8 +278,6 @@ def wave_speed(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QU
     velocity : imposed x-velocity of the left end, mm/s.
     stations : x positions (mm) where the arrival of ``velocity / 2`` is timed.
     """
-    from sandrepro.solver.explicit import Model, Solver
-
     nodes, tri = mesh_rectangle(length, height, size)
     n = nodes.shape[0]
     tol = 1e-9 * max(length, height)
@@ -375,9 +345,6 @@ def energy(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QUARTZ
     spin : rigid angular velocity, rad/s (the disc turns by ``spin * t``).
     steps : number of steps.
     """
-    from sandrepro.geometry.particles import mesh_ellipse
-    from sandrepro.solver.explicit import Model, Solver
-
     nodes, tri = mesh_ellipse(diameter, diameter, size)
     model = Model(nodes, tri, np.array([[E, nu, rho]]), bulk_viscosity=(0.0, 0.0),
                   initial_velocity=vibration_velocity(nodes, amplitude, spin))
@@ -409,8 +376,6 @@ def critical_increment(solver, iterations: int = 500, seed: int = 0) -> float:
     kernel of the driver (bulk, cohesive, platens) at a small amplitude about the
     reference state (linearised; no damage is reached). Viscosity is not included.
     """
-    from sandrepro.solver.explicit import initialize
-
     m = solver.model
     rng = np.random.default_rng(seed)
     free = solver.inv_mass > 0
@@ -441,10 +406,6 @@ def stable_increment(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"],
     increment must be below the critical one; the estimate (before the safety
     factor) should not be far below it either (within 35 %).
     """
-    from sandrepro.geometry.cohesive_insertion import insert_cohesive
-    from sandrepro.geometry.particles import mesh_ellipse
-    from sandrepro.solver.explicit import Model, Solver
-
     nodes, tri = mesh_ellipse(diameter, diameter, size)
     meshes = {"bulk": (nodes, tri)}
     if cohesive:

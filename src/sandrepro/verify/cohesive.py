@@ -231,14 +231,9 @@ def cohesive_single(
     ----------
     mix : float or sequence of float
         Opening angle(s) from the normal (degrees); default 0, 30, 60, 90.
-    k_n, k_s : float
-        Penalty stiffnesses (N/mm^3).
-    N_max, S_max : float
-        Normal and shear strengths (MPa).
-    G_n, G_s : float
-        Mode I and mode II fracture energies (N/mm).
-    eta : float
-        Benzeggagh-Kenane exponent (-).
+    k_n, k_s, N_max, S_max, G_n, G_s, eta : float
+        The law's parameters (N/mm^3, N/mm^3, MPa, MPa, N/mm, N/mm, -), paper Table 2
+        by default; see :mod:`sandrepro.materials.traction_separation`.
     """
     mixes = [float(mix)] if np.isscalar(mix) else [float(m) for m in mix]
     if any(abs(m) > 90.0 for m in mixes):

@@ -50,10 +50,114 @@ peaks (about -11 % at 100 mm/s, -30 % at 50 mm/s, -54 % at 25 mm/s per platen).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from sandrepro.geometry.cohesive_insertion import CohesiveMesh, insert_cohesive
+from sandrepro.geometry.particles import mesh_ellipse
+from sandrepro.materials.traction_separation import params_array
+from sandrepro.solver.explicit import ACC_N_DELETED, Model, RigidPlane, Solver
+from sandrepro.solver.history import History
 from sandrepro.verify import check, register, result
+
+
+def disc_model(mesh: CohesiveMesh, radius: float, E: float, nu: float, rho: float,
+               law: dict, in_cap: np.ndarray, cap_strength: float, speed: float,
+               penalty: float, ramp_time: float, thickness: float) -> Model:
+    """Solver model of the disc between the two platens.
+
+    ``law`` holds the cohesive parameters (``k_n ... eta``, see :func:`brazilian_disc`);
+    the elements flagged ``in_cap`` get row 1 of the parameters, with strengths and
+    fracture energies times ``cap_strength``. The platens start on the top and bottom
+    nodes and move towards each other at ``speed`` (mm/s) each, penalty ``penalty``
+    (N/mm per node) on the boundary nodes with ``|y| > radius / 2`` (mm).
+    """
+    f = cap_strength
+    cap_law = {**law, "N_max": f * law["N_max"], "S_max": f * law["S_max"],
+               "G_n": f * law["G_n"], "G_s": f * law["G_s"]}
+    params = np.stack([params_array(thickness=thickness, **law),
+                       params_array(thickness=thickness, **cap_law)])
+    nodes = mesh.nodes
+    r = radius
+    # candidate nodes: the outer boundary near the poles (|y| > 0.5 R)
+    be = np.unique(mesh.boundary_edges)
+    top = be[nodes[be, 1] > 0.5 * r]
+    bot = be[nodes[be, 1] < -0.5 * r]
+    planes = [
+        RigidPlane(np.array([0.0, nodes[:, 1].max()]), np.array([0.0, -1.0]), top, penalty,
+                   np.array([0.0, -speed])),
+        RigidPlane(np.array([0.0, nodes[:, 1].min()]), np.array([0.0, 1.0]), bot, penalty,
+                   np.array([0.0, speed])),
+    ]
+    return Model.from_mesh(mesh, E, nu, rho, cohesive_params=params,
+                           cohesive_set=in_cap.astype(np.int64), planes=planes,
+                           ramp_time=ramp_time, thickness=thickness)
+
+
+@dataclass
+class PlatenLoading:
+    """Samples of the platen load and what was read at the peak and at the load drop.
+
+    ``loads`` (N), ``closures`` (mm) and ``times`` (s) are sampled every
+    ``output_every`` steps; ``peak`` (N) and ``closure_peak`` (mm) at the largest load,
+    ``kinetic_over_work`` (-) there; ``deleted_at_drop`` (bool per cohesive element, model
+    order of the mesh) and ``balance_at_drop`` (-) when the load first fell below half
+    the peak (None and NaN if it never did).
+    """
+
+    loads: list[float] = field(default_factory=list)
+    closures: list[float] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
+    peak: float = 0.0
+    closure_peak: float = 0.0
+    kinetic_over_work: float = 0.0
+    deleted_at_drop: np.ndarray | None = None
+    balance_at_drop: float = float("nan")
+
+
+def load_until_split(solver: Solver, st, output_every: int, max_closure: float) -> PlatenLoading:
+    """Close the platens by ``max_closure`` (mm), or by 1.2 times the closure at the peak
+    once the disc has split (load below 0.2 of the peak with elements deleted)."""
+    rec = PlatenLoading()
+    hist = History()
+    while True:
+        solver.run(st, output_every, output_every, history=hist)
+        load = 0.5 * (-st.plane_force[0, 1] + st.plane_force[1, 1])
+        closure = st.plane_disp[1, 1] - st.plane_disp[0, 1]
+        rec.loads.append(load)
+        rec.closures.append(closure)
+        rec.times.append(st.time)
+        if load > rec.peak:
+            rec.peak, rec.closure_peak = load, closure
+            e = solver.energies(st)
+            rec.kinetic_over_work = e["kinetic"] / max(e["external_work"], 1e-300)
+        if closure >= max_closure:
+            return rec
+        # crack path read when the load first falls below half the peak
+        if rec.deleted_at_drop is None and rec.peak > 0 and load < 0.5 * rec.peak:
+            rec.deleted_at_drop = solver.cohesive_in_model_order(st.deleted)
+            rec.balance_at_drop = solver.energies(st)["balance_error"]
+        # after the split: keep closing by another 20 % so the crack runs through
+        if rec.peak > 0 and load < 0.2 * rec.peak and st.acc[ACC_N_DELETED] > 0:
+            max_closure = min(max_closure, 1.2 * rec.closure_peak)
+
+
+def crack_path(deleted: np.ndarray, mid: np.ndarray, diameter: float) -> dict:
+    """Where the deleted elements lie: near the loaded diameter ``x = 0``, and centrally.
+
+    ``deleted`` flags the cohesive elements, ``mid`` (n, 2) mm their reference midpoints.
+    Returns the number deleted, the fraction of them within ``0.15 D`` of ``x = 0``, the
+    number deleted in the central band ``|y| < D / 4`` and the same fraction for those.
+    """
+    n_del = int(deleted.sum())
+    near = float(np.mean(np.abs(mid[deleted, 0]) < 0.15 * diameter)) if n_del else 0.0
+    central = deleted & (np.abs(mid[:, 1]) < 0.25 * diameter)
+    near_central = (float(np.mean(np.abs(mid[central, 0]) < 0.15 * diameter))
+                    if central.any() else 0.0)
+    return {"n_deleted_at_drop": n_del, "n_deleted_central": int(central.sum()),
+            "fraction_deleted_near_diameter": near,
+            "fraction_central_near_diameter": near_central}
 
 
 @register("brazilian-disc")
@@ -87,82 +191,25 @@ def brazilian_disc(E: float = 63000.0, nu: float = 0.22, rho: float = 2.5e-9,
     tolerance : relative tolerance on the peak load.
     output_every : steps between load samples.
     """
-    from sandrepro.geometry.cohesive_insertion import insert_cohesive
-    from sandrepro.geometry.particles import mesh_ellipse
-    from sandrepro.materials.traction_separation import params_array
-    from sandrepro.solver.explicit import ACC_N_DELETED, Model, RigidPlane, Solver
-
-    r = diameter / 2.0
     t = 1.0
     mesh = insert_cohesive(*mesh_ellipse(diameter, diameter, size))
-    nodes = mesh.nodes
-    c_mid = 0.5 * (nodes[mesh.cohesive[:, 0]] + nodes[mesh.cohesive[:, 1]])
-    in_cap = np.abs(c_mid[:, 1]) > r - cap_depth * diameter
-    f = cap_strength
-    params = np.stack([
-        params_array(thickness=t, k_n=k_n, k_s=k_s, N_max=N_max, S_max=S_max, G_n=G_n,
-                     G_s=G_s, eta=eta),
-        params_array(thickness=t, k_n=k_n, k_s=k_s, N_max=f * N_max, S_max=f * S_max,
-                     G_n=f * G_n, G_s=f * G_s, eta=eta),
-    ])
+    c_mid = 0.5 * (mesh.nodes[mesh.cohesive[:, 0]] + mesh.nodes[mesh.cohesive[:, 1]])
+    in_cap = np.abs(c_mid[:, 1]) > diameter / 2.0 - cap_depth * diameter
+    law = {"k_n": k_n, "k_s": k_s, "N_max": N_max, "S_max": S_max, "G_n": G_n, "G_s": G_s,
+           "eta": eta}
     penalty = 0.5 * E * t if penalty is None else float(penalty)
-    max_closure = 0.05 * diameter if max_closure is None else float(max_closure)
-    # candidate nodes: the outer boundary near the poles (|y| > 0.5 R)
-    be = np.unique(mesh.boundary_edges)
-    top = be[nodes[be, 1] > 0.5 * r]
-    bot = be[nodes[be, 1] < -0.5 * r]
-    y_top = nodes[:, 1].max()
-    y_bot = nodes[:, 1].min()
-    planes = [
-        RigidPlane(np.array([0.0, y_top]), np.array([0.0, -1.0]), top, penalty,
-                   np.array([0.0, -speed])),
-        RigidPlane(np.array([0.0, y_bot]), np.array([0.0, 1.0]), bot, penalty,
-                   np.array([0.0, speed])),
-    ]
-    model = Model.from_mesh(mesh, E, nu, rho, cohesive_params=params,
-                            cohesive_set=in_cap.astype(np.int64), planes=planes,
-                            ramp_time=ramp_time, thickness=t)
+    model = disc_model(mesh, diameter / 2.0, E, nu, rho, law, in_cap, cap_strength, speed,
+                       penalty, ramp_time, t)
     solver = Solver(model)
     st = solver.initial_state()
-    loads, closures, times = [], [], []
-    peak = closure_peak = ke_peak = 0.0
-    deleted_at_drop = None
-    balance_at_drop = float("nan")
-    from sandrepro.solver.history import History
-
-    hist = History()
-    while True:
-        solver.run(st, output_every, output_every, history=hist)
-        load = 0.5 * (-st.plane_force[0, 1] + st.plane_force[1, 1])
-        closure = st.plane_disp[1, 1] - st.plane_disp[0, 1]
-        loads.append(load)
-        closures.append(closure)
-        times.append(st.time)
-        if load > peak:
-            peak, closure_peak = load, closure
-            e = solver.energies(st)
-            ke_peak = e["kinetic"] / max(e["external_work"], 1e-300)
-        if closure >= max_closure:
-            break
-        # crack path read when the load first falls below half the peak
-        if deleted_at_drop is None and peak > 0 and load < 0.5 * peak:
-            deleted_at_drop = solver.cohesive_in_model_order(st.deleted)
-            balance_at_drop = solver.energies(st)["balance_error"]
-        # after the split: keep closing by another 20 % so the crack runs through
-        if peak > 0 and load < 0.2 * peak and st.acc[ACC_N_DELETED] > 0:
-            max_closure = min(max_closure, 1.2 * closure_peak)
-    loads = np.array(loads)
+    rec = load_until_split(solver, st, output_every,
+                           0.05 * diameter if max_closure is None else float(max_closure))
+    loads = np.array(rec.loads)
     k_peak = int(np.argmax(loads))
+    peak = rec.peak
     p_ref = N_max * math.pi * diameter * t / 2.0
-    # crack path: deleted elements near the loaded diameter x = 0 (reference midpoints)
-    deleted = (deleted_at_drop if deleted_at_drop is not None
+    deleted = (rec.deleted_at_drop if rec.deleted_at_drop is not None
                else solver.cohesive_in_model_order(st.deleted))
-    mid = c_mid
-    n_del = int(deleted.sum())
-    near = float(np.mean(np.abs(mid[deleted, 0]) < 0.15 * diameter)) if n_del else 0.0
-    central = deleted & (np.abs(mid[:, 1]) < 0.25 * diameter)
-    near_central = (float(np.mean(np.abs(mid[central, 0]) < 0.15 * diameter))
-                    if central.any() else 0.0)
     lam = E * nu / ((1 + nu) * (1 - 2 * nu))
     mu = E / (2 * (1 + nu))
     transit = diameter / math.sqrt((lam + 2 * mu) / rho)
@@ -174,15 +221,16 @@ def brazilian_disc(E: float = 63000.0, nu: float = 0.22, rho: float = 2.5e-9,
     ]
     return result(
         "brazilian-disc", checks,
-        peak_load=peak, reference_load=p_ref, closure_at_peak=float(closures[k_peak]),
-        time_to_peak=float(times[k_peak]), transit_times_to_peak=float(times[k_peak] / transit),
-        n_deleted_at_drop=n_del, n_deleted_central=int(central.sum()),
-        n_deleted_end=int(st.acc[ACC_N_DELETED]), energy_balance_error_at_drop=balance_at_drop,
-        fraction_deleted_near_diameter=near, fraction_central_near_diameter=near_central,
-        kinetic_over_work_at_peak=float(ke_peak), n_cohesive=int(mesh.n_cohesive),
-        n_cap=int(in_cap.sum()),
+        peak_load=peak, reference_load=p_ref, closure_at_peak=float(rec.closures[k_peak]),
+        time_to_peak=float(rec.times[k_peak]),
+        transit_times_to_peak=float(rec.times[k_peak] / transit),
+        **crack_path(deleted, c_mid, diameter),
+        n_deleted_end=int(st.acc[ACC_N_DELETED]),
+        energy_balance_error_at_drop=rec.balance_at_drop,
+        kinetic_over_work_at_peak=float(rec.kinetic_over_work),
+        n_cohesive=int(mesh.n_cohesive), n_cap=int(in_cap.sum()),
         n_triangles=int(mesh.n_triangles),
         steps=st.step, dt=solver.dt, energy_balance_error=e["balance_error"],
         fracture_energy=e["fracture"], load_history=loads.tolist(),
-        closure_history=[float(c) for c in closures],
+        closure_history=[float(c) for c in rec.closures],
     )
