@@ -1,6 +1,7 @@
 """Meshes of the configured paper cases: particles placed on the rail, and the rail.
 
-Thin glue between the validated config (:mod:`sandrepro.config`) and the meshers
+Thin glue between the validated config (:mod:`sandrepro.config`, which fills every
+default from the schema) and the meshers
 (:mod:`sandrepro.geometry.particles`, :mod:`sandrepro.geometry.rail`). Lengths in mm.
 """
 
@@ -27,20 +28,19 @@ MULTI_PARTICLE_TOTALS = {"case1": 733, "case2": 716, "case3": 736}
 
 
 def _mesh_options(config: dict) -> dict:
-    m = config.get("mesh", {})
+    """Particle mesher options from ``config['mesh']`` (the schema fills the defaults)."""
+    m = config["mesh"]
     return {
-        "size": m.get("element_size", 0.1),
-        "algorithm": m.get("algorithm", 6),
-        "boundary_seed_factor": m.get("boundary_seed_factor", 1.15),
+        "size": m["element_size"],
+        "algorithm": m["algorithm"],
+        "boundary_seed_factor": m["boundary_seed_factor"],
     }
 
 
 def particle_layout(config: dict, specs: tuple[ParticleSpec, ...] | list[ParticleSpec]):
     """Centres (n, 2) mm of ``specs`` on the rail as the config places them."""
     p = config["particles"]
-    return particle_centres(
-        list(specs), p["start"], p.get("row_gap", 1.0), p.get("initial_gap", 0.0)
-    )
+    return particle_centres(list(specs), p["start"], p["row_gap"], p["initial_gap"])
 
 
 def case_particle_mesh(config: dict, case: str | Case) -> CohesiveMesh:
@@ -69,7 +69,7 @@ def rail_mesh(config: dict) -> RailMesh:
         surface_size=r["surface_size"],
         depth_size=r["depth_size"],
         grading_distance=r["grading_distance"],
-        algorithm=config.get("mesh", {}).get("algorithm", 6),
+        algorithm=config["mesh"]["algorithm"],
     )
 
 
