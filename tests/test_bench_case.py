@@ -10,6 +10,7 @@ import math
 import subprocess
 import sys
 
+import pytest
 import yaml
 
 from sandrepro.solver.explicit import smooth_step
@@ -23,6 +24,7 @@ KEYS = (
 )
 
 
+@pytest.mark.slow
 def test_bench_case_json_has_positive_finite_figures(root, tmp_path):
     cfg = yaml.safe_load((root / "config" / "config.yaml").read_text())
     cfg["simulation"].update({"preload_time": 5.0e-5, "load_ramp_time": 2.5e-5})

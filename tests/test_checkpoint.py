@@ -106,6 +106,7 @@ def test_damaged_checkpoint_and_stale_temporary_files(tmp_path):
     assert ckpt.remove_stale(path) == [stale] and not stale.exists()
 
 
+@pytest.mark.slow
 def test_sigkill_at_a_random_moment_then_rerun_gives_the_same_history(tiny, reference):
     ref, rolling = reference
     seed = int.from_bytes(os.urandom(4), "little")
@@ -145,6 +146,7 @@ def test_sigkill_at_a_random_moment_then_rerun_gives_the_same_history(tiny, refe
     assert differences(open_run(ref), open_run(out)) == [], why
 
 
+@pytest.mark.slow
 def test_sigterm_writes_a_checkpoint_and_the_rerun_finishes_the_same(tiny, reference):
     ref, rolling = reference
     out = tiny / "term.nc"
@@ -165,6 +167,7 @@ def test_sigterm_writes_a_checkpoint_and_the_rerun_finishes_the_same(tiny, refer
     assert differences(open_run(ref), open_run(out)) == []
 
 
+@pytest.mark.slow
 def test_interrupted_in_process_run_resumes_bit_identically(tiny, reference):
     from sandrepro import config as cfg
     from sandrepro import wheel_rail as wr
@@ -198,6 +201,7 @@ def test_interrupted_in_process_run_resumes_bit_identically(tiny, reference):
     assert differences(open_run(ref), open_run(tiny / "inproc.nc")) == [], f"row {stop_at}"
 
 
+@pytest.mark.slow
 def test_same_inputs_give_identical_outputs(tiny, reference):
     ref, _ = reference
     out = tiny / "second.nc"
@@ -206,6 +210,7 @@ def test_same_inputs_give_identical_outputs(tiny, reference):
     assert differences(open_run(ref), open_run(out)) == []
 
 
+@pytest.mark.slow
 def test_checkpoint_of_another_config_is_refused_and_fresh_starts_over(tiny):
     from sandrepro import config as cfg
     from sandrepro import wheel_rail as wr
@@ -228,6 +233,7 @@ def test_checkpoint_of_another_config_is_refused_and_fresh_starts_over(tiny):
     assert "resuming" not in fresh.stderr and not ck.exists() and out.is_file()
 
 
+@pytest.mark.slow
 def test_interrupted_snakemake_rerun_redoes_only_the_incomplete_job(root, tmp_path):
     """Two tiny cases through the real rules; Snakemake killed during the second run."""
     import shutil
@@ -281,6 +287,7 @@ def test_interrupted_snakemake_rerun_redoes_only_the_incomplete_job(root, tmp_pa
     assert second.is_file() and not ck.exists()
 
 
+@pytest.mark.slow
 def test_a_checkpoint_that_cannot_be_written_does_not_stop_the_run(tiny, monkeypatch):
     from sandrepro import config as cfg
     from sandrepro import wheel_rail as wr

@@ -132,6 +132,7 @@ def _failing_cli(tiny, name, *sets):
     return res, last
 
 
+@pytest.mark.slow
 def test_energy_balance_bound_stops_the_run_with_a_warning_first(tiny):
     res, last = _failing_cli(tiny, "energy", "energy_error_limit=1e-12",
                              "wall_time_limit_minutes=1e-6", "memory_limit_mb=1")
@@ -144,6 +145,7 @@ def test_energy_balance_bound_stops_the_run_with_a_warning_first(tiny):
     assert res.stderr.index("warning: estimated") < res.stderr.index(last)
 
 
+@pytest.mark.slow
 def test_runaway_penetration_names_the_deepest_node(tiny):
     _, last = _failing_cli(tiny, "penetration", "penetration_limit=1e-6")
     assert "runaway contact penetration" in last and "(robustness.penetration_limit)" in last

@@ -13,6 +13,7 @@ def test_bulk_cases_are_registered():
         assert case in names
 
 
+@pytest.mark.slow
 def test_p_wave_speed_matches_constrained_modulus():
     """Arrival of v/2 between x = 5 and 15 mm: c = sqrt((lam + 2 mu) / rho) within 2 %."""
     res = verify.run("wave-speed")
@@ -49,6 +50,7 @@ def test_verify_main_prints_and_returns_zero(capsys):
     assert "PASS  rigid-rotation" in out
 
 
+@pytest.mark.slow
 def test_brazilian_disc_splits_near_the_splitting_load():
     """2 mm cohesive disc between flat platens (S_max = 3 N_max, strong caps): the peak
     load is within 30 % of N_max pi D t / 2 and the load then drops below half."""

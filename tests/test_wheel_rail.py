@@ -97,6 +97,7 @@ def test_short_run_without_particle_has_no_adhesion(operation, tmp_path):
     back.close()
 
 
+@pytest.mark.slow
 def test_crushed_particle_breaks_and_no_fragment_passes_through():
     from sandrepro.verify import run
 

@@ -93,6 +93,7 @@ def test_bad_sensitivity_block_stops_with_one_line(root, tmp_path, block, expect
     assert expect in out.stdout + out.stderr, out.stdout + out.stderr
 
 
+@pytest.mark.slow
 def test_fig03_builds_from_clean_copy(root, tmp_path):
     _copy_workflow(root, tmp_path)
     out = _snakemake("fig03", cwd=tmp_path)

@@ -14,6 +14,8 @@ import pytest
 import xarray as xr
 import yaml
 
+pytestmark = pytest.mark.slow
+
 #: Figures the quick cases give input to (no shape study: no Figs. 7, 8).
 QUICK_FIGURES = ("fig01", "fig02", "fig03", "fig04", "fig05", "fig06", "fig10", "fig11", "fig12")
 #: Seconds the build may take before the test gives up (CI runs the whole suite in 15 min).
