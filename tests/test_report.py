@@ -38,6 +38,7 @@ def _claim_row(md: str, cid: int) -> str:
     return next(line for line in md.splitlines() if line.startswith(f"| {cid} |"))
 
 
+@pytest.mark.slow
 def test_report_numbers_come_from_data(tmp_path):
     specs = paper_like_specs()
     md_a, sets_a = _build(specs, tmp_path / "a")

@@ -55,6 +55,7 @@ def test_default_target_builds_everything(root, tmp_path):
     assert "report/reproduction.html" in out.stdout
 
 
+@pytest.mark.slow
 def test_sensitivity_reruns_one_case_with_its_overrides(root, tmp_path):
     _copy_workflow(root, tmp_path)
     out = _snakemake("-n", "-p", "sensitivity", cwd=tmp_path)
