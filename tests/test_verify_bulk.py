@@ -13,7 +13,6 @@ def test_bulk_cases_are_registered():
         assert case in names
 
 
-@pytest.mark.slow
 def test_p_wave_speed_matches_constrained_modulus():
     """Arrival of v/2 between x = 5 and 15 mm: c = sqrt((lam + 2 mu) / rho) within 2 %."""
     res = verify.run("wave-speed")

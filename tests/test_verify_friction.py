@@ -35,7 +35,6 @@ def test_the_case_fails_when_the_contact_friction_differs_from_the_reference():
     assert all(c["passed"] for c in res["checks"][1:])  # only the ratio is wrong
 
 
-@pytest.mark.slow
 def test_cli_sets_mu(root):
     out = subprocess.run(
         [sys.executable, "-m", "sandrepro.cli", "verify", "sliding-friction", "--set", "mu=0.3",
