@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sandrepro.geometry.cohesive_insertion import insert_cohesive
-from sandrepro.geometry.meshing import mesh_ellipse
+from sandrepro.geometry.particles import mesh_ellipse
 from sandrepro.solver.model import Model, RigidPlane
 from sandrepro.solver.solver import DEFAULT_SAFETY, Solver
 from sandrepro.solver.state import ACC_N_DELETED

@@ -49,6 +49,7 @@ def test_verify_main_prints_and_returns_zero(capsys):
     assert "PASS  rigid-rotation" in out
 
 
+@pytest.mark.slow
 def test_brazilian_disc_splits_near_the_splitting_load():
     """2 mm cohesive disc between flat platens (S_max = 3 N_max, strong caps): the peak
     load is within 30 % of N_max pi D t / 2 and the load then drops below half."""

@@ -201,7 +201,7 @@ def case_name(case: dict) -> str:
 class ParticleAxes:
     """Full axes (mm) of one configured particle, major along the rail; a circle has equal axes.
 
-    Plain data: the mesher (:mod:`sandrepro.geometry.meshing`) builds its particle from it.
+    Plain data: the mesher (:mod:`sandrepro.geometry.particles`) builds its particle from it.
     """
 
     major: float

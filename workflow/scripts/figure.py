@@ -11,7 +11,7 @@ from pathlib import Path
 from sandrepro.analysis.datasets import read_case, read_dataset
 from sandrepro.figures.registry import FIGURES
 from sandrepro.geometry.case_layout import paper_count, rail_mesh
-from sandrepro.geometry.meshing import ParticleSpec
+from sandrepro.geometry.particles import ParticleSpec
 from sandrepro.io.atomic import rule_log
 from sandrepro.io.mesh_files import read_particle_mesh
 
