@@ -5,9 +5,9 @@ import time
 import numpy as np
 import pytest
 
+from sandrepro.config import ParticleAxes
 from sandrepro.geometry.cohesive_insertion import cohesive_normals, insert_cohesive
 from sandrepro.geometry.particles import (
-    ParticleSpec,
     mesh_ellipse,
     mesh_particles,
     particle_centres,
@@ -73,7 +73,7 @@ def test_triangles_are_counterclockwise(disc):
 
 
 def test_no_cohesive_element_between_particles():
-    specs = [ParticleSpec(1.0, 1.0)] * 3
+    specs = [ParticleAxes(1.0, 1.0)] * 3
     m = mesh_particles(specs, particle_centres(specs, 55.0, 1.0))
     owner = m.triangle_particle[m.cohesive_triangles]
     assert np.all(owner[:, 0] == owner[:, 1])

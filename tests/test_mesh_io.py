@@ -2,9 +2,12 @@
 
 import numpy as np
 import pytest
+from robustness_helpers import CASE, write_tiny_config
 
+from sandrepro import config as cfg
+from sandrepro import wheel_rail
 from sandrepro.geometry.case_layout import case_particle_mesh, rail_mesh
-from sandrepro.io.mesh_files import read_abaqus, read_particle_mesh, write_mesh
+from sandrepro.io.mesh_files import read_abaqus, read_particle_mesh, read_rail_mesh, write_mesh
 
 
 @pytest.fixture(scope="module")
@@ -60,3 +63,29 @@ def test_malformed_mesh_file_gives_clear_error(tmp_path):
     bad.write_text("this is not a mesh")
     with pytest.raises(ValueError, match="not a readable mesh file"):
         read_particle_mesh(bad)
+
+
+def test_rail_vtu_reads_back_as_the_same_rail(tmp_path, paper_config):
+    rail = rail_mesh(paper_config)
+    write_mesh(rail, tmp_path / "rail.vtu")
+    back = read_rail_mesh(tmp_path / "rail.vtu", paper_config["rail"]["depth"])
+    for name in ("nodes", "triangles", "top_nodes", "bottom_nodes", "top_edges"):
+        a, b = getattr(rail, name), getattr(back, name)
+        assert a.dtype == b.dtype and np.array_equal(a, b), name
+
+
+def test_a_run_built_from_the_mesh_files_is_the_run_meshed_from_the_config(tmp_path, root):
+    """The workflow's runs read the mesh rules' files: the model must be the same, bit for bit."""
+    config = cfg.load(write_tiny_config(root, tmp_path / "tiny.yaml"))
+    meshed = wheel_rail.build(config, CASE)
+    write_mesh(case_particle_mesh(config, CASE), tmp_path / "case.vtu")
+    write_mesh(rail_mesh(config), tmp_path / "rail.vtu")
+    read = wheel_rail.build(config, CASE,
+                            particle_mesh=read_particle_mesh(tmp_path / "case.vtu"),
+                            rail=read_rail_mesh(tmp_path / "rail.vtu", config["rail"]["depth"]))
+    assert read.solver.dt == meshed.solver.dt
+    for name in ("nodes", "triangles", "material_id"):
+        assert np.array_equal(getattr(read.solver.model, name), getattr(meshed.solver.model, name))
+    assert np.array_equal(read.solver.mass, meshed.solver.mass)
+    for name, value in meshed.cd._asdict().items():
+        assert np.array_equal(np.asarray(getattr(read.cd, name)), np.asarray(value)), name

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from sandrepro.config import ParticleAxes
 from sandrepro.geometry.case_layout import (
     MULTI_PARTICLE_TOTALS,
     TABLE3,
@@ -10,14 +11,13 @@ from sandrepro.geometry.case_layout import (
     rail_mesh,
     single_particle_mesh,
 )
-from sandrepro.geometry.particles import ParticleSpec
 
 COUNT_TOLERANCE = 0.05  # the bound on |ours / paper - 1|
 
 
 @pytest.mark.parametrize("label,major,minor,paper", TABLE3, ids=[t[0] for t in TABLE3])
 def test_table3_cpe3_count_within_5_percent(paper_config, label, major, minor, paper):
-    mesh = single_particle_mesh(paper_config, ParticleSpec(major, minor))
+    mesh = single_particle_mesh(paper_config, ParticleAxes(major, minor))
     assert abs(mesh.n_triangles / paper - 1.0) <= COUNT_TOLERANCE, (label, mesh.n_triangles, paper)
 
 

@@ -14,6 +14,8 @@ import pytest
 from robustness_helpers import CASE, command, open_run, run_cli, sandrepro, write_tiny_config
 
 from sandrepro import wheel_rail as wr
+from sandrepro.geometry.case_layout import case_particle_mesh
+from sandrepro.io.mesh_files import write_mesh
 from sandrepro.wheel_rail import run_loop
 
 #: A step inside the rolling phase of the tiny case (its preload takes about 8,700
@@ -223,6 +225,14 @@ def test_malformed_mesh_file(root, tmp_path):
     bad.write_text("<VTKFile> this is not a mesh")
     res = sandrepro("run", CASE, "-o", str(tmp_path / "r.nc"), "--mesh", str(bad), cwd=root)
     _one_line(res, r"bad\.vtu: not a readable mesh file")
+    assert not (tmp_path / "r.nc").exists()
+
+
+def test_mesh_file_of_another_case(root, tmp_path, paper_config):
+    other = tmp_path / "case2.vtu"
+    write_mesh(case_particle_mesh(paper_config, "number_case2_braking"), other)
+    res = sandrepro("run", CASE, "-o", str(tmp_path / "r.nc"), "--mesh", str(other), cwd=root)
+    _one_line(res, r"case2\.vtu holds 4 particles, case size_0\.71mm_traction has 1")
     assert not (tmp_path / "r.nc").exists()
 
 

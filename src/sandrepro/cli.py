@@ -22,8 +22,6 @@ import signal
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from sandrepro import __version__
 from sandrepro.config import (
     ConfigError,
@@ -108,15 +106,15 @@ def cmd_cases(args) -> int:
 
 
 def cmd_mesh(args) -> int:
+    from sandrepro.config import ParticleAxes
     from sandrepro.geometry.case_layout import case_particle_mesh, rail_mesh, single_particle_mesh
-    from sandrepro.geometry.particles import ParticleSpec
 
     config = _load_config(args.config)
     if args.what == "particle":
         if args.diameter is not None:
             if args.diameter <= 0:
                 raise UserError(f"--diameter = {args.diameter}: must be > 0 mm")
-            spec = ParticleSpec(args.diameter, args.diameter)
+            spec = ParticleAxes(args.diameter, args.diameter)
         else:
             a, b = args.axes
             if a <= 0 or b <= 0:
@@ -125,7 +123,7 @@ def cmd_mesh(args) -> int:
                 raise UserError(
                     f"--axes = {a} {b}: aspect ratio {a / b:.3g} must be >= 1 (major first)"
                 )
-            spec = ParticleSpec(a, b)
+            spec = ParticleAxes(a, b)
         if args.size is not None:
             if args.size <= 0:
                 raise UserError(f"--size = {args.size}: must be > 0 mm")
@@ -164,21 +162,24 @@ def _read_case_mesh(path: str):
         raise UserError(text) from None
 
 
-def _check_case_mesh(setup, mesh, path: str) -> None:
-    """The run's particle mesh must be the one in ``path`` (same triangles, same nodes)."""
-    nr = setup.n_rail_nodes
-    tri = setup.particle_triangles - nr
-    nodes = setup.solver.model.nodes[nr:]
-    if tri.shape != mesh.triangles.shape or nodes.shape != mesh.nodes.shape:
+def _check_case_mesh(case, mesh, path: str) -> None:
+    """The particle mesh in ``path`` must hold as many particles as the case has."""
+    if mesh.n_particles != len(case.particles):
         raise UserError(
-            f"mesh file {path} has {mesh.n_triangles} triangles, the case meshed under this "
-            f"config {tri.shape[0]}: remesh it (snakemake) or drop --mesh"
+            f"mesh file {path} holds {mesh.n_particles} particles, case {case.name} has "
+            f"{len(case.particles)}: remesh it (snakemake) or drop --mesh"
         )
-    if not (np.array_equal(tri, mesh.triangles) and np.allclose(nodes, mesh.nodes, atol=1e-9)):
-        raise UserError(
-            f"mesh file {path} differs from the case meshed under this config: "
-            "remesh it (snakemake) or drop --mesh"
-        )
+
+
+def _read_rail_mesh(path: str, depth: float):
+    from sandrepro.io.mesh_files import read_rail_mesh
+
+    if not Path(path).is_file():
+        raise UserError(f"mesh file {path} not found")
+    try:
+        return read_rail_mesh(path, depth)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
 
 
 class _StopFlag:
@@ -216,9 +217,10 @@ def cmd_run(args) -> int:
         if args.fresh:
             ck.unlink(missing_ok=True)
     mesh = _read_case_mesh(args.mesh) if args.mesh else None
-    setup = wheel_rail.build(config, case)
     if mesh is not None:
-        _check_case_mesh(setup, mesh, args.mesh)
+        _check_case_mesh(case, mesh, args.mesh)
+    rail = _read_rail_mesh(args.rail_mesh, config["rail"]["depth"]) if args.rail_mesh else None
+    setup = wheel_rail.build(config, case, particle_mesh=mesh, rail=rail)
     print(
         f"{case.name}: {setup.solver.model.n_triangles} triangles "
         f"({setup.particle_triangles.shape[0]} particle), {setup.particle_cohesive} cohesive, "
@@ -328,7 +330,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a config value, e.g. travel=5 or simulation.wheel_speed=1e4")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.add_argument("--json", action="store_true", help="one-line JSON summary")
-    s.add_argument("--mesh", help="check the run's particle mesh against this file (.vtu/.inp)")
+    s.add_argument("--mesh", help="the case's particle mesh (.vtu/.inp, as `sandrepro mesh case` "
+                   "writes it); default: meshed from the config")
+    s.add_argument("--rail-mesh", help="the rail mesh (.vtu, as `sandrepro mesh rail` writes it); "
+                   "default: meshed from the config")
     s.add_argument("--fresh", action="store_true",
                    help="delete an existing checkpoint and start over (default: resume)")
     s.set_defaults(func=cmd_run)

@@ -49,6 +49,7 @@ rule simulate:
     input:
         config="results/config.yaml",
         mesh="results/meshes/cases/{case}.vtu",
+        rail="results/meshes/rail.vtu",
         warm="results/.numba_warm",
     output:
         run="results/runs/{case}.nc",
@@ -69,7 +70,7 @@ rule simulate:
     # it got and why, instead of the whole build stopping on one case.
     shell:
         "NUMBA_NUM_THREADS={threads} sandrepro --config {input.config} run {wildcards.case} "
-        "--no-progress --json --mesh {input.mesh} -o {output.run} > {log} 2>&1 "
+        "--no-progress --json --mesh {input.mesh} --rail-mesh {input.rail} -o {output.run} > {log} 2>&1 "
         "|| {{ rc=$?; if [ $rc -eq 3 ] && [ -f {params.failed} ]; then "
         "mv {params.failed} {output.run}; echo 'kept the history up to the failure' >> {log}; "
         "else exit $rc; fi; }}"

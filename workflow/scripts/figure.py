@@ -9,9 +9,9 @@ labels and axes in ``params``), ``dataset`` (``study``: Figs. 5-8, 11), ``tracti
 from pathlib import Path
 
 from sandrepro.analysis.datasets import read_case, read_dataset
+from sandrepro.config import ParticleAxes
 from sandrepro.figures.registry import FIGURES
 from sandrepro.geometry.case_layout import paper_count, rail_mesh
-from sandrepro.geometry.particles import ParticleSpec
 from sandrepro.io.atomic import rule_log
 from sandrepro.io.mesh_files import read_particle_mesh
 
@@ -28,7 +28,7 @@ with rule_log(snakemake.log[0]):
     elif figure.reads == "meshes":
         panels = []
         for label, path in zip(params.labels, inp.meshes):
-            spec = ParticleSpec(**params.specs[label])
+            spec = ParticleAxes(**params.specs[label])
             panels.append((label.replace("_", " "), read_particle_mesh(path), paper_count(spec)))
         module.draw(panels, outputs)
     elif figure.name == "fig02":

@@ -7,9 +7,9 @@ default from the schema) and the meshers
 
 from __future__ import annotations
 
-from sandrepro.config import Case, cases, get_case
+from sandrepro.config import Case, ParticleAxes, cases, get_case
 from sandrepro.geometry.cohesive_insertion import CohesiveMesh
-from sandrepro.geometry.particles import ParticleSpec, mesh_particles, particle_centres
+from sandrepro.geometry.particles import mesh_particles, particle_centres
 from sandrepro.geometry.rail import RailMesh, mesh_rail
 
 #: Table 3 of the paper: (label, full major axis, full minor axis, CPE3 count at 0.1 mm).
@@ -37,7 +37,7 @@ def _mesh_options(config: dict) -> dict:
     }
 
 
-def particle_layout(config: dict, specs: tuple[ParticleSpec, ...] | list[ParticleSpec]):
+def particle_layout(config: dict, specs: tuple[ParticleAxes, ...] | list[ParticleAxes]):
     """Centres (n, 2) mm of ``specs`` on the rail as the config places them."""
     p = config["particles"]
     return particle_centres(list(specs), p["start"], p["row_gap"], p["initial_gap"])
@@ -51,7 +51,7 @@ def case_particle_mesh(config: dict, case: str | Case) -> CohesiveMesh:
     return mesh_particles(list(case.particles), centres, **_mesh_options(config))
 
 
-def single_particle_mesh(config: dict, spec: ParticleSpec) -> CohesiveMesh:
+def single_particle_mesh(config: dict, spec: ParticleAxes) -> CohesiveMesh:
     """Cohesive mesh of one particle placed at the configured start."""
     return mesh_particles([spec], particle_layout(config, [spec]), **_mesh_options(config))
 
@@ -73,23 +73,23 @@ def rail_mesh(config: dict) -> RailMesh:
     )
 
 
-def particle_label(spec: ParticleSpec) -> str:
+def particle_label(spec: ParticleAxes) -> str:
     """File-safe label: ``circle_2.00mm`` or ``ellipse_1.80x0.60mm``."""
     if spec.major == spec.minor:
         return f"circle_{spec.major:.2f}mm"
     return f"ellipse_{spec.major:.2f}x{spec.minor:.2f}mm"
 
 
-def configured_particles(config: dict) -> dict[str, ParticleSpec]:
+def configured_particles(config: dict) -> dict[str, ParticleAxes]:
     """Every distinct particle shape used by the configured cases, by label."""
-    out: dict[str, ParticleSpec] = {}
+    out: dict[str, ParticleAxes] = {}
     for case in cases(config).values():
         for spec in case.particles:
             out.setdefault(particle_label(spec), spec)
     return out
 
 
-def paper_count(spec: ParticleSpec) -> int | None:
+def paper_count(spec: ParticleAxes) -> int | None:
     """Table 3 CPE3 count of a particle of these axes, or None if not in the table."""
     for _, major, minor, count in TABLE3:
         if abs(major - spec.major) < 1e-9 and abs(minor - spec.minor) < 1e-9:

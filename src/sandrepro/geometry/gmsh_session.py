@@ -1,7 +1,7 @@
 """The gmsh session and the triangle read-back shared by the particle and rail meshers.
 
 gmsh is imported when a session opens, not with this module: importing the geometry
-package (for :class:`sandrepro.geometry.particles.ParticleSpec`, say) does not load it.
+package (for :class:`sandrepro.config.ParticleAxes`, say) does not load it.
 Lengths are in mm.
 """
 

@@ -15,10 +15,10 @@ other counts for the same nominal size. With the Frontal-Delaunay algorithm
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
+from sandrepro.config import ParticleAxes
 from sandrepro.geometry.cohesive_insertion import CohesiveMesh, insert_cohesive
 from sandrepro.geometry.gmsh_session import DEFAULT_ALGORITHM, gmsh_session, triangles_from_gmsh
 from sandrepro.geometry.triangle_mesh import orient_counterclockwise
@@ -80,24 +80,8 @@ def mesh_ellipse(
     return nodes, orient_counterclockwise(nodes, tri)
 
 
-@dataclass(frozen=True)
-class ParticleSpec:
-    """One particle: full axes (mm), major along the rail; a circle has equal axes."""
-
-    major: float
-    minor: float
-
-    @classmethod
-    def from_config(cls, entry: dict) -> ParticleSpec:
-        if "diameter" in entry:
-            d = float(entry["diameter"])
-            return cls(d, d)
-        major, minor = (float(v) for v in entry["axes"])
-        return cls(major, minor)
-
-
 def particle_centres(
-    specs: list[ParticleSpec], start: float, gap: float, initial_gap: float = 0.0
+    specs: list[ParticleAxes], start: float, gap: float, initial_gap: float = 0.0
 ) -> np.ndarray:
     """Centres (n, 2) mm of particles laid in a row on the rail top (y = 0).
 
@@ -115,7 +99,7 @@ def particle_centres(
 
 
 def mesh_particles(
-    specs: list[ParticleSpec],
+    specs: list[ParticleAxes],
     centres: np.ndarray,
     size: float = 0.1,
     algorithm: int = DEFAULT_ALGORITHM,

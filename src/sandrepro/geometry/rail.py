@@ -111,7 +111,18 @@ def mesh_rail(
         gmsh.option.setNumber("Mesh.Algorithm", algorithm)
         gmsh.model.mesh.generate(2)
         nodes, tri = triangles_from_gmsh(gmsh)
-    tri = orient_counterclockwise(nodes, tri)
+    return rail_from_triangles(nodes, orient_counterclockwise(nodes, tri), depth)
+
+
+def rail_from_triangles(nodes: np.ndarray, triangles: np.ndarray, depth: float) -> RailMesh:
+    """The :class:`RailMesh` of counter-clockwise ``triangles`` on ``nodes`` (mm).
+
+    Finds the top (y = 0, sorted by x) and bottom (y = -``depth``) nodes and the top edges,
+    in the order the mesher gives them; a rail read back from its mesh file
+    (:func:`sandrepro.io.mesh_files.read_rail_mesh`) is the same rail, array for array.
+    """
+    nodes = np.asarray(nodes, dtype=np.float64)
+    tri = np.asarray(triangles, dtype=np.int64)
     tol = 1e-9 * max(1.0, depth)
     top = np.flatnonzero(np.abs(nodes[:, 1]) < tol)
     top = top[np.argsort(nodes[top, 0])]

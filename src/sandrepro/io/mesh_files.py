@@ -17,7 +17,7 @@ import meshio
 import numpy as np
 
 from sandrepro.geometry.cohesive_insertion import CohesiveMesh
-from sandrepro.geometry.rail import RailMesh
+from sandrepro.geometry.rail import RailMesh, rail_from_triangles
 from sandrepro.io.atomic import atomic_path
 
 PARAVIEW_SUFFIXES = (".vtu",)
@@ -141,6 +141,35 @@ def write_mesh(mesh: CohesiveMesh | RailMesh, path: str | Path, **abaqus_options
         meshio.write(str(tmp), m, file_format=VTU_FORMAT)
 
 
+def _read_meshio(path: Path) -> meshio.Mesh:
+    """The meshio Mesh of a ``.vtu`` or ``.inp`` file with a triangle block (ValueError if not)."""
+    try:
+        m = read_abaqus(path) if path.suffix.lower() == ABAQUS_SUFFIX else meshio.read(str(path))
+    except (Exception, SystemExit) as exc:  # meshio raises many kinds, or exits
+        raise ValueError(
+            f"{path}: not a readable mesh file ({exc.__class__.__name__}: {exc})"
+        ) from None
+    if "triangle" not in {c.type for c in m.cells}:
+        raise ValueError(f"{path}: no triangles in the mesh")
+    return m
+
+
+def read_rail_mesh(path: str | Path, depth: float) -> RailMesh:
+    """Read a rail mesh written by :func:`write_mesh` back into a RailMesh (``depth`` mm).
+
+    Node coordinates (float64) and triangles come back bit for bit, so the rail is the
+    one the mesher made (:func:`sandrepro.geometry.rail.rail_from_triangles`).
+    """
+    path = Path(path)
+    m = _read_meshio(path)
+    if len(m.cells) != 1:
+        raise ValueError(f"{path}: a rail mesh has one triangle block, found {len(m.cells)} blocks")
+    rail = rail_from_triangles(m.points[:, :2], m.cells[0].data, depth)
+    if rail.top_edges.shape[0] == 0 or rail.bottom_nodes.shape[0] == 0:
+        raise ValueError(f"{path}: no rail top at y = 0 or bottom at y = -{depth:g} mm")
+    return rail
+
+
 def read_particle_mesh(path: str | Path) -> CohesiveMesh:
     """Read a particle mesh written by :func:`write_mesh` back into a CohesiveMesh.
 
@@ -149,15 +178,8 @@ def read_particle_mesh(path: str | Path) -> CohesiveMesh:
     element covers.
     """
     path = Path(path)
-    try:
-        m = read_abaqus(path) if path.suffix.lower() == ABAQUS_SUFFIX else meshio.read(str(path))
-    except (Exception, SystemExit) as exc:  # meshio raises many kinds, or exits
-        raise ValueError(
-            f"{path}: not a readable mesh file ({exc.__class__.__name__}: {exc})"
-        ) from None
+    m = _read_meshio(path)
     blocks = {c.type: c.data for c in m.cells}
-    if "triangle" not in blocks:
-        raise ValueError(f"{path}: no triangles in the mesh")
     tri = np.asarray(blocks["triangle"], dtype=np.int64)
     coh = np.asarray(blocks.get("quad", np.zeros((0, 4))), dtype=np.int64).reshape(-1, 4)
     n_tri = tri.shape[0]

@@ -9,12 +9,11 @@ Units: mm, N, MPa, t, s; energies mJ (N mm).
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from sandrepro.io.atomic import atomic_path
 from sandrepro.solver.state import ACC_N_DELETED
 
 #: units and long names of the history variables
@@ -159,16 +158,8 @@ def write_netcdf(ds, path) -> Path:
     """Write ``ds`` to ``path`` atomically (temporary file + ``os.replace``)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
     return path
 
 
@@ -220,13 +211,6 @@ def write_vtu(path, model, snapshot: dict, deformed: bool = False) -> Path:
                     "velocity": np.hstack([snapshot["v"], pad])},
         cell_data=cell_data,
     )
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".vtu", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         mesh.write(tmp, file_format="vtu")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
     return path

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sandrepro.geometry.triangle_mesh import TriangleMeshCounts
 from sandrepro.materials.traction_separation import params_array
 
 #: Abaqus/Explicit bulk-viscosity defaults (linear, quadratic).
@@ -37,7 +38,7 @@ class RigidPlane:
 
 
 @dataclass
-class Model:
+class Model(TriangleMeshCounts):
     """An explicit model over flat arrays (units mm, N, MPa, t, s).
 
     Attributes
@@ -122,14 +123,6 @@ class Model:
             raise ValueError("a dof is both fixed and prescribed")
         if self.material_id.max(initial=0) >= self.materials.shape[0]:
             raise ValueError("material_id refers to a missing material")
-
-    @property
-    def n_nodes(self) -> int:
-        return int(self.nodes.shape[0])
-
-    @property
-    def n_triangles(self) -> int:
-        return int(self.triangles.shape[0])
 
     @property
     def n_cohesive(self) -> int:

@@ -13,25 +13,11 @@ from sandrepro.solver.state import State
 from sandrepro.solver.wheel_contact import W_MAXPEN, W_S, W_X, W_Y, WS_NAMES
 from sandrepro.wheel_rail.setup import WheelRailSetup
 
+
 #: Defaults of the config's ``robustness`` block (the schema fills them; docs/robustness.md).
-ROBUSTNESS_DEFAULTS = {
-    "checkpoint": True,
-    "checkpoint_interval_steps": None,
-    "checkpoint_interval_minutes": 2.0,
-    "checkpoint_dir": None,
-    "energy_error_limit": 0.25,
-    "penetration_limit": 0.1,
-    "wall_time_limit_minutes": 240.0,
-    "memory_limit_mb": None,
-    "throughput": 2.0e7,
-}
-
-
 def robustness_options(config: dict) -> dict:
-    """The ``robustness`` block with its defaults (:data:`ROBUSTNESS_DEFAULTS`)."""
-    out = dict(ROBUSTNESS_DEFAULTS)
-    out.update(config.get("robustness") or {})
-    return out
+    """The validated config's ``robustness`` block (the schema fills its defaults)."""
+    return dict(config["robustness"])
 
 
 class RunFailure(RuntimeError):

@@ -81,7 +81,7 @@ def settle_preload(setup: WheelRailSetup, st: State, ws: np.ndarray) -> dict:
     Returns ``F_y`` residual, Hertz-fitted half-width ``a`` (mm) and peak pressure
     ``p0`` (MPa) of the settled wheel-rail contact, and the wheel's sink (mm).
     """
-    tol = float(simulation_options(setup.config).get("preload_tolerance", 2e-3))
+    tol = float(setup.config["simulation"]["preload_tolerance"])
     base = setup.wp.preload_time
     n = 0
     for _ in range(MAX_PRELOAD_EXTENSIONS + 1):

@@ -13,6 +13,8 @@ import numpy as np
 from sandrepro import contact as ct
 from sandrepro.config import Case, get_case
 from sandrepro.geometry.case_layout import case_particle_mesh, rail_mesh
+from sandrepro.geometry.cohesive_insertion import CohesiveMesh
+from sandrepro.geometry.rail import RailMesh
 from sandrepro.materials.traction_separation import params_array
 from sandrepro.solver.model import Model
 from sandrepro.solver.solver import Solver
@@ -66,8 +68,8 @@ class WheelRailSetup:
 
 
 def simulation_options(config: dict) -> dict:
-    """The ``simulation`` block with the schema's defaults."""
-    return dict(config.get("simulation", {}))
+    """A copy of the validated config's ``simulation`` block (the schema fills its defaults)."""
+    return dict(config["simulation"])
 
 
 def _node_min_edge(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
@@ -90,7 +92,9 @@ def _max_tributary(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return out
 
 
-def build(config: dict, case: str | Case | None, operation: str | None = None) -> WheelRailSetup:
+def build(config: dict, case: str | Case | None, operation: str | None = None, *,
+          particle_mesh: CohesiveMesh | None = None,
+          rail: RailMesh | None = None) -> WheelRailSetup:
     """Assemble rail, particle (optional), wheel and contact for one run.
 
     Parameters
@@ -98,13 +102,18 @@ def build(config: dict, case: str | Case | None, operation: str | None = None) -
     config : validated config.
     case : case name or Case; None runs the wheel on the rail alone (``operation``
         then says traction or braking).
+    particle_mesh, rail : the case's particles on the rail and the rail, as the workflow's
+        mesh rules wrote them (:mod:`sandrepro.io.mesh_files`); each one not given is
+        meshed here with gmsh from the config.
     """
     sim = simulation_options(config)
     if isinstance(case, str):
         case = get_case(config, case)
     operation = case.operation if case is not None else (operation or "braking")
-    rail = rail_mesh(config)
-    pm = case_particle_mesh(config, case) if case is not None else None
+    rail = rail if rail is not None else rail_mesh(config)
+    pm = None
+    if case is not None:
+        pm = particle_mesh if particle_mesh is not None else case_particle_mesh(config, case)
     nodes, tri, coh, coh_tri, mat_id = _assemble(rail, pm)
     n = nodes.shape[0]
     nr, mr = rail.n_nodes, rail.n_triangles
@@ -222,7 +231,7 @@ def _contact_data(config, sim, rail, pm, nodes, coh, solver, coef, l_max, zeta) 
     contact_on, mu_matrix = ct.default_class_tables(float(config["friction"]["particle"]))
     mu_node = np.zeros(n)
     mu_node[nr:] = float(config["friction"]["particle"])
-    mu_node[:nr] = float(config["friction"].get("wheel_rail", 0.0))
+    mu_node[:nr] = float(config["friction"]["wheel_rail"])
     wheel_nodes = np.concatenate([rail.top_nodes, np.arange(nr, n)]).astype(np.int64)
     capture = float(sim["contact_capture"])
     skin = float(sim["contact_skin"])
@@ -249,7 +258,7 @@ def _contact_data(config, sim, rail, pm, nodes, coh, solver, coef, l_max, zeta) 
 def _wheel_params(config: dict, sim: dict, operation: str) -> tuple:
     """:data:`WheelParams` from the config; ``slip_factor`` 0 in braking."""
     w = config["wheel"]
-    ref = w.get("slip_reference_travel", 110.0)
+    ref = w["slip_reference_travel"]
     slip_factor = w["slip_rotation"] * w["radius"] / ref if operation == "traction" else 0.0
     return WheelParams(
         float(w["radius"]), float(sim["wheel_mass"]), float(w["load"]),
