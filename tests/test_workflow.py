@@ -41,10 +41,12 @@ def test_default_target_builds_everything(root, tmp_path):
     out = _snakemake("-n", cwd=tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
     jobs = _job_counts(out.stdout)
-    # every mesh, all 21 runs, the three datasets, every figure, the claims, the two
+    # every mesh, the 17 distinct models of the 21 cases run once each (a run file per case
+    # from its model's run), the three datasets, every figure, the claims, the two
     # sensitivity variants of config.yaml and the report
     assert jobs["mesh_case"] == 21 and jobs["mesh_rail"] == 1 and jobs["figure_03"] == 1
-    assert jobs["simulate"] == 21 and jobs["aggregate"] == 3 and jobs["claims"] == 1
+    assert jobs["simulate"] == 17 and jobs["case_run"] == 21
+    assert jobs["aggregate"] == 3 and jobs["claims"] == 1
     assert jobs["figure_study"] == 5
     for rule in ("figure_01", "figure_02", "figure_04", "figure_10", "figure_12", "report",
                  "build_start"):
@@ -151,3 +153,32 @@ def test_report_dag_covers_every_stage_on_the_quick_config(root, tmp_path):
         assert rule in out.stdout, rule
     assert "results/sensitivity/double_speed.nc" in out.stdout
     assert "half_speed" not in out.stdout and "fine_rail" not in out.stdout
+
+
+def test_a_model_shared_by_two_cases_is_simulated_once(root, tmp_path):
+    from sandrepro import config as cfg
+
+    _copy_workflow(root, tmp_path)
+    key = cfg.model_key(cfg.load(root / "config" / "config.yaml"), "shape_1to1_traction")
+    out = _snakemake("-n", "-p", "results/runs/shape_1to1_traction.nc",
+                     "results/runs/size_1.00mm_traction.nc", cwd=tmp_path)
+    assert out.returncode == 0, out.stdout + out.stderr
+    jobs = _job_counts(out.stdout)
+    assert jobs["simulate"] == 1 and jobs["case_run"] == 2
+    # run as the first configured case of the model, into results/models/{key}.nc
+    assert ("run size_1.00mm_traction --no-progress --json --mesh "
+            "results/meshes/cases/size_1.00mm_traction.vtu") in out.stdout
+    assert f"-o results/models/{key}.nc" in out.stdout
+
+
+def test_every_job_but_the_small_ones_writes_a_benchmark(root):
+    """Wall time of every mesh, simulate, dataset, figure and report job (the run times)."""
+    rules = "".join((root / "workflow" / "rules" / f).read_text()
+                    for f in ("mesh.smk", "simulate.smk", "analysis.smk", "figures.smk"))
+    for rule in ("mesh_particle", "mesh_case", "mesh_rail", "simulate", "aggregate", "claims",
+                 "figure_01", "figure_02", "figure_03", "figure_04", "figure_study",
+                 "figure_10", "figure_12", "report"):
+        body = rules.split(f"rule {rule}:\n", 1)[1].split("\nrule ", 1)[0]
+        bench = body.split("    benchmark:\n        ", 1)[1].split("\n", 1)[0]
+        assert bench.startswith(('"results/benchmarks/', "SIMULATE_BENCHMARK")), rule
+    assert 'SIMULATE_BENCHMARK = "results/benchmarks/simulate/{key}.tsv"' in rules

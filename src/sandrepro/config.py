@@ -6,18 +6,23 @@ Snakefile validates with ``snakemake.utils.validate``; the wheel carries a copy
 as ``sandrepro/config.schema.yaml``. Every default lives in the schema: :func:`validate`
 fills them in, so code reads a validated config without fallbacks.
 
-This module returns plain data (dicts, :class:`Case`, :class:`ParticleAxes`) and imports
-no other part of sandrepro: the mesher, the solver and the workflow build on it.
+This module returns plain data (dicts, :class:`Case`, :class:`ParticleAxes`, model keys) and
+imports no other part of sandrepro but the standard-library-only
+:mod:`sandrepro.io.provenance` (the config hash): the mesher, the solver and the workflow build
+on it.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 import yaml
+
+from sandrepro.io.provenance import ANALYSIS_ONLY_BLOCKS, config_hash
 
 
 class ConfigError(ValueError):
@@ -227,6 +232,12 @@ class Case:
     operation: str
     particles: tuple[ParticleAxes, ...]
 
+    @property
+    def particle_area(self) -> float:
+        """Total particle area (mm^2, ellipses of the full axes): the measure of a case's
+        particle triangles, and of its run's cost beyond the rail's (the workflow's priority)."""
+        return sum(math.pi / 4 * p.major * p.minor for p in self.particles)
+
 
 def cases(config: dict) -> dict[str, Case]:
     """The configured cases of a validated config by name, in config order."""
@@ -245,3 +256,40 @@ def get_case(config: dict, name: str) -> Case:
     if name not in all_cases:
         raise ConfigError(f"unknown case {name!r}; known cases: {', '.join(all_cases)}")
     return all_cases[name]
+
+
+#: Config blocks that do not define a case's model (:func:`model_key`): the sensitivity reruns
+#: and the analysis stage read them, and the case list stands for the one case's own entry.
+MODEL_NEUTRAL_BLOCKS = ("sensitivity", "cases", *ANALYSIS_ONLY_BLOCKS)
+
+
+def model_key(config: dict, case: str | Case) -> str:
+    """Key (16 hex digits) of the model a case runs: equal keys, identical simulations.
+
+    It hashes what defines the run: the case's particles (full axes in mm, in placement
+    order), which with the ``particles`` and ``mesh`` blocks fix the particle mesh and its
+    placement on the rail; the operation; and every other block of the run config
+    (``results/config.yaml``) but :data:`MODEL_NEUTRAL_BLOCKS`. The study, label and name of
+    the case are left out: ``shape_1to1_traction`` (axes 1.00 x 1.00 mm) and
+    ``size_1.00mm_traction`` (diameter 1.00 mm) share a key. No meshing.
+    """
+    if isinstance(case, str):
+        case = get_case(config, case)
+    model = {k: v for k, v in config.items() if k not in MODEL_NEUTRAL_BLOCKS}
+    model["case_model"] = {
+        "operation": case.operation,
+        "particles": [[p.major, p.minor] for p in case.particles],
+    }
+    return config_hash(model)
+
+
+def model_cases(config: dict) -> dict[str, list[str]]:
+    """Case names by :func:`model_key`, keys and names in config order.
+
+    The first case of each list is the one the model is run as (its ``case`` in the
+    checkpoint and the log).
+    """
+    out: dict[str, list[str]] = {}
+    for name, case in cases(config).items():
+        out.setdefault(model_key(config, case), []).append(name)
+    return out

@@ -80,6 +80,8 @@ rule aggregate:
         case_info=lambda wc: {n: _case_info(config)[n] for n in study_cases(wc.study)},
     wildcard_constraints:
         study="|".join(STUDIES) or "NONE",
+    benchmark:
+        "results/benchmarks/datasets/{study}.tsv"
     log:
         "logs/datasets/{study}.log",
     message:
@@ -94,6 +96,8 @@ rule claims:
         runs=runs_of(_CASES),
     output:
         claims="results/claims.json",
+    benchmark:
+        "results/benchmarks/claims.tsv"
     log:
         "logs/claims.log",
     message:
@@ -111,6 +115,8 @@ rule figure_01:
     params:
         figure="fig01",
         config=lambda wc: {k: config[k] for k in ("wheel", "rail", "particles", "mesh")},
+    benchmark:
+        "results/benchmarks/figures/fig01.tsv"
     log:
         "logs/figures/fig01.log",
     message:
@@ -126,6 +132,8 @@ rule figure_02:
     params:
         figure="fig02",
         cohesive=lambda wc: config["cohesive"],
+    benchmark:
+        "results/benchmarks/figures/fig02.tsv"
     log:
         "logs/figures/fig02.log",
     message:
@@ -144,6 +152,8 @@ rule figure_04:
     params:
         figure="fig04",
         wheel_radius=config["wheel"]["radius"],
+    benchmark:
+        "results/benchmarks/figures/fig04.tsv"
     log:
         "logs/figures/fig04.log",
     message:
@@ -162,6 +172,8 @@ rule figure_study:
         figure=lambda wc: wc.fig,
     wildcard_constraints:
         fig="|".join(STUDY_FIGURES),
+    benchmark:
+        "results/benchmarks/figures/{fig}.tsv"
     log:
         "logs/figures/{fig}.log",
     message:
@@ -179,6 +191,8 @@ rule figure_10:
     params:
         figure="fig10",
         wheel_radius=config["wheel"]["radius"],
+    benchmark:
+        "results/benchmarks/figures/fig10.tsv"
     log:
         "logs/figures/fig10.log",
     message:
@@ -195,6 +209,8 @@ rule figure_12:
         pdf="results/figures/fig12.pdf",
     params:
         figure="fig12",
+    benchmark:
+        "results/benchmarks/figures/fig12.tsv"
     log:
         "logs/figures/fig12.log",
     message:
@@ -253,6 +269,11 @@ rule report:
         figure_names=available_figures(),
         config_hash=CONFIG_HASH,
         sensitivity=lambda wc: sensitivity_params(),
+        # read when they exist: the run-time table's wall times (simulate.smk)
+        run_benchmarks=lambda wc: {RUN_FILE.format(case=c): SIMULATE_BENCHMARK.format(
+            key=MODEL_OF[c]) for c in _CASES},
+    benchmark:
+        "results/benchmarks/report.tsv"
     log:
         "logs/report.log",
     message:

@@ -11,6 +11,8 @@ rule figure_03:
         figure="fig03",
         labels=PARTICLES,
         specs=lambda wc: {k: vars(v) for k, v in configured_particles(config).items()},
+    benchmark:
+        "results/benchmarks/figures/fig03.tsv"
     log:
         "logs/figures/fig03.log",
     message:

@@ -9,6 +9,8 @@ rule mesh_particle:
         mesh=lambda wc: config["mesh"],
         particles=lambda wc: config["particles"],
         spec=lambda wc: vars(configured_particles(config)[wc.particle]),
+    benchmark:
+        "results/benchmarks/mesh/particle_{particle}.tsv"
     log:
         "logs/mesh/particle_{particle}.log",
     message:
@@ -24,6 +26,8 @@ rule mesh_case:
         summary="results/meshes/cases/{case}.json",
     params:
         config=lambda wc: {k: config[k] for k in ("mesh", "particles", "cases", "materials", "cohesive")},
+    benchmark:
+        "results/benchmarks/mesh/case_{case}.tsv"
     log:
         "logs/mesh/case_{case}.log",
     message:
@@ -39,6 +43,8 @@ rule mesh_rail:
     params:
         rail=lambda wc: config["rail"],
         mesh=lambda wc: config["mesh"],
+    benchmark:
+        "results/benchmarks/mesh/rail.tsv"
     log:
         "logs/mesh/rail.log",
     message:

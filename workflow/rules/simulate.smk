@@ -1,4 +1,5 @@
-# Simulation: one explicit wheel-rail run per case (sandrepro run), netCDF per docs/run_output.md.
+# Simulation: one explicit wheel-rail run per distinct model (sandrepro run), and from it the
+# run file of every case that is that model (netCDF per docs/run_output.md).
 
 from sandrepro.io.provenance import ANALYSIS_ONLY_BLOCKS
 
@@ -27,6 +28,8 @@ rule warm_numba:
         config="results/config.yaml",
     output:
         touch("results/.numba_warm"),
+    benchmark:
+        "results/benchmarks/simulate/warm_numba.tsv"
     log:
         "logs/simulate/warm_numba.log",
     message:
@@ -40,7 +43,38 @@ rule warm_numba:
         "-o results/.numba_warm.nc > {log} 2>&1 && rm -f results/.numba_warm.nc"
 
 
-# A run checkpoints to results/runs/{case}.nc.ckpt.npz (beside its output, not a declared
+#: Case names by model key (sandrepro.config.model_key), config order: a model is simulated
+#: once, as its first case, and every case of it reads that run (rule case_run).
+MODELS = sandrepro_config.model_cases(config)
+#: The model key of each case.
+MODEL_OF = {case: key for key, names in MODELS.items() for case in names}
+#: One run file per distinct model.
+MODEL_FILE = "results/models/{key}.nc"
+#: Snakemake benchmark of the run of one model (wall time, memory): the report's run times.
+SIMULATE_BENCHMARK = "results/benchmarks/simulate/{key}.tsv"
+
+
+def model_run_case(key):
+    """The case the model ``key`` is run as: the first configured case of it."""
+    return MODELS[key][0]
+
+
+def model_priority(wildcards):
+    """Scheduling priority of the run of a model: its particle area in 0.01 mm^2.
+
+    The rail costs every run the same; the particle area stands for the particle triangles,
+    fragments and contacts that make the larger particles the longer runs (the 2.80 mm braking
+    run the longest, about 27 min): the longest start first, so both cores stay busy to the end.
+    """
+    return round(100 * sandrepro_config.get_case(config, model_run_case(wildcards.key))
+                 .particle_area)
+
+
+wildcard_constraints:
+    key="|".join(MODELS) or "NONE",
+
+
+# A run checkpoints to results/models/{key}.nc.ckpt.npz (beside its output, not a declared
 # output, so Snakemake leaves it when a job is killed): rerunning Snakemake after an
 # interruption redoes only the jobs whose run file is missing, and each of those resumes
 # from its checkpoint (docs/robustness.md). The run file itself appears only when
@@ -48,29 +82,55 @@ rule warm_numba:
 rule simulate:
     input:
         config="results/config.yaml",
-        mesh="results/meshes/cases/{case}.vtu",
+        mesh=lambda wc: f"results/meshes/cases/{model_run_case(wc.key)}.vtu",
         rail="results/meshes/rail.vtu",
         warm="results/.numba_warm",
     output:
-        run="results/runs/{case}.nc",
+        run=MODEL_FILE,
     # one numba thread per run: jobs in parallel use the cores better than threads do, and
     # more threads than cores made a run 20x slower (2 jobs x 2 threads on 2 cores)
     threads: 1
+    priority: model_priority
     resources:
         runtime=240,
+    benchmark:
+        SIMULATE_BENCHMARK
     log:
-        "logs/simulate/{case}.log",
+        "logs/simulate/{key}.log",
     message:
-        "Running case {wildcards.case} (wheel over particle, explicit dynamics)"
+        "Running model {wildcards.key} as case {params.case} (wheel over particle, "
+        "explicit dynamics; cases {params.cases})"
     params:
-        failed=lambda wc: f"results/runs/{wc.case}.failed.nc",
+        case=lambda wc: model_run_case(wc.key),
+        cases=lambda wc: ", ".join(MODELS[wc.key]),
+        failed=lambda wc: f"results/models/{wc.key}.failed.nc",
     # A run the failure checks stop (exit status 3: NaN, energy balance, inverted triangle,
     # penetration) keeps its history up to the failure as the run file, with the reason in
     # its `failure` attribute: the datasets mark it incomplete and the report shows how far
     # it got and why, instead of the whole build stopping on one case.
     shell:
-        "NUMBA_NUM_THREADS={threads} sandrepro --config {input.config} run {wildcards.case} "
+        "NUMBA_NUM_THREADS={threads} sandrepro --config {input.config} run {params.case} "
         "--no-progress --json --mesh {input.mesh} --rail-mesh {input.rail} -o {output.run} > {log} 2>&1 "
         "|| {{ rc=$?; if [ $rc -eq 3 ] && [ -f {params.failed} ]; then "
         "mv {params.failed} {output.run}; echo 'kept the history up to the failure' >> {log}; "
         "else exit $rc; fi; }}"
+
+
+# The run file of each case: its model's run with the case's own case, study and label, and
+# the model key and the case the model was run as (attributes model_key, model_case).
+rule case_run:
+    input:
+        model=lambda wc: MODEL_FILE.format(key=MODEL_OF[wc.case]),
+    output:
+        run="results/runs/{case}.nc",
+    params:
+        model_key=lambda wc: MODEL_OF[wc.case],
+        attrs=lambda wc: {"case": wc.case,
+                          "study": sandrepro_config.get_case(config, wc.case).study,
+                          "label": sandrepro_config.get_case(config, wc.case).label},
+    log:
+        "logs/runs/{case}.log",
+    message:
+        "Writing the run file of case {wildcards.case} (model {params.model_key})"
+    script:
+        "../scripts/case_run.py"

@@ -39,5 +39,6 @@ with rule_log(snakemake.log[0]):
         runs=list(snakemake.input.runs),
         sensitivity=sensitivity,
         build_stamp=snakemake.input.build_stamp,
+        run_benchmarks=snakemake.params.run_benchmarks,
     )
     print(f"wrote {snakemake.output.md} and {snakemake.output.html}")

@@ -219,11 +219,35 @@ def _attr(attrs: Mapping, name: str) -> float:
 
 
 def run_attributes(path: str | Path) -> dict:
-    """Case name and the :data:`RUN_TIME_ATTRIBUTES` of one run file (NaN where absent)."""
+    """Case name, model (``model_key``, ``model_case``: :func:`sandrepro.io.run_files.
+    write_case_run`) and the :data:`RUN_TIME_ATTRIBUTES` of one run file (NaN where absent).
+
+    A run file without a model key (one not written by the workflow) is its own model.
+    """
     with xr.open_dataset(path) as ds:
         a = dict(ds.attrs)
-    return {"case": str(a.get("case", Path(path).stem)),
+    case = str(a.get("case", Path(path).stem))
+    return {"case": case, "model_key": str(a.get("model_key", f"file {path}")),
+            "model_case": str(a.get("model_case", case)),
             **{k: _attr(a, k) for k in RUN_TIME_ATTRIBUTES}}
+
+
+#: Column of a Snakemake benchmark file (tab-separated) holding the job's wall time in s.
+BENCHMARK_WALL_COLUMN = "s"
+
+
+def benchmark_wall_s(path: str | Path | None) -> float:
+    """Wall time (s) of the job of a Snakemake ``benchmark:`` file (mean over its repeats);
+    NaN when there is no such file or it cannot be read."""
+    if path is None or not Path(path).is_file():
+        return float("nan")
+    try:
+        header, *rows = Path(path).read_text().splitlines()
+        column = header.split("\t").index(BENCHMARK_WALL_COLUMN)
+        values = [float(row.split("\t")[column]) for row in rows if row.strip()]
+    except (ValueError, IndexError):
+        return float("nan")
+    return float(np.mean(values)) if values else float("nan")
 
 
 def _duration(seconds: float) -> str:
@@ -247,35 +271,59 @@ def build_elapsed_s(stamp: str | Path | None, now: float | None = None) -> float
     return (time.time() if now is None else now) - started
 
 
+def _run_time_rows(items, run_benchmarks: Mapping) -> tuple[list[tuple], dict, int]:
+    """Table rows, totals by group (each model counted once) and the benchmark count."""
+    rows, total, seen, benchmarked = [], {"cases": 0.0, "extra": 0.0}, set(), 0
+    for label, path, group in items:
+        a = run_attributes(path)
+        wall = benchmark_wall_s(run_benchmarks.get(str(path))) if group == "cases" else np.nan
+        if np.isfinite(wall):
+            benchmarked += 1
+        else:
+            wall = a["wall_time_s"]
+        if np.isfinite(wall) and (group, a["model_key"]) not in seen:
+            total[group] += wall
+        seen.add((group, a["model_key"]))
+        rate = a["steps"] / wall if wall > 0 else float("nan")
+        same = a["model_case"] if a["model_case"] != a["case"] else ""
+        rows.append((label or a["case"], _g(wall, 4), _g(a["steps"], 6), _g(a["dt_s"]),
+                     _g(a["n_triangles"], 6), _g(a["n_rail_triangles"], 6),
+                     _g(a["n_cohesive"], 6), _g(rate), same))
+    n_models = len({key for group, key in seen if group == "cases"})
+    return rows, total, n_models, benchmarked
+
+
 def run_times_section(
     runs: Iterable[str | Path],
     extra_runs: Mapping[str, str | Path] | None = None,
     build_elapsed: float = float("nan"),
+    run_benchmarks: Mapping[str, str | Path] | None = None,
 ) -> str:
     """Wall time, steps, time step and element counts of every run, the totals, the build.
 
     ``runs`` are the case run files; ``extra_runs`` ``{label: path}`` further runs of the
     build (the sensitivity variants), listed after them; ``build_elapsed`` the elapsed time
-    of the whole build in s (:func:`build_elapsed_s`).
+    of the whole build in s (:func:`build_elapsed_s`); ``run_benchmarks`` ``{run file:
+    Snakemake benchmark file}`` of the job that simulated each case's model: a case's wall time
+    is its benchmark's where that file exists, else the run file's ``wall_time_s``. Cases of
+    one model (same ``model_key``) show the same run and count once in the totals.
     """
-    rows, total = [], {"cases": 0.0, "extra": 0.0}
     items = [(None, p, "cases") for p in runs]
     items += [(label, p, "extra") for label, p in (extra_runs or {}).items()]
-    for label, path, group in items:
-        a = run_attributes(path)
-        wall = a["wall_time_s"]
-        if np.isfinite(wall):
-            total[group] += wall
-        rate = a["steps"] / wall if wall > 0 else float("nan")
-        rows.append((label or a["case"], _g(wall, 4), _g(a["steps"], 6), _g(a["dt_s"]),
-                     _g(a["n_triangles"], 6), _g(a["n_rail_triangles"], 6),
-                     _g(a["n_cohesive"], 6), _g(rate)))
+    rows, total, n_models, benchmarked = _run_time_rows(items, run_benchmarks or {})
     if not rows:
         return "No run files."
-    table = md_table(["run"] + list(RUN_TIME_ATTRIBUTES.values()) + ["steps per s"], rows)
+    table = md_table(["run"] + list(RUN_TIME_ATTRIBUTES.values()) + ["steps per s",
+                                                                     "same run as"], rows)
     n_cases = sum(1 for _, _, g in items if g == "cases")
     n_extra = len(items) - n_cases
-    lines = [f"- {n_cases} case run{'s' * (n_cases != 1)}: {_duration(total['cases'])} in all."]
+    models = f" ({n_models} distinct models, each run once)" if n_models < n_cases else ""
+    lines = [f"- {n_cases} case run{'s' * (n_cases != 1)}{models}: "
+             f"{_duration(total['cases'])} in all."]
+    if benchmarked:
+        lines.append(f"- Wall times of {benchmarked} case run{'s' * (benchmarked != 1)} from "
+                     "the workflow's benchmark files (`results/benchmarks/simulate/`: the "
+                     "whole job, set-up included), the others from the run file.")
     if n_extra:
         lines.append(f"- {n_extra} sensitivity run{'s' * (n_extra != 1)}: "
                      f"{_duration(total['extra'])}.")
@@ -489,6 +537,7 @@ def build_report(
     runs: Iterable[str | Path] = (),
     sensitivity: Mapping | None = None,
     build_stamp: str | Path | None = None,
+    run_benchmarks: Mapping[str, str | Path] | None = None,
 ) -> str:
     """Write the markdown report (and its HTML) and return the markdown text.
 
@@ -518,6 +567,9 @@ def build_report(
         "set": {key: value}}}}`` (:func:`sensitivity_section`).
     build_stamp : path, optional
         JSON ``{"started": epoch s}`` written when the build began (elapsed build time).
+    run_benchmarks : mapping, optional
+        ``{run file: Snakemake benchmark file of its model's simulate job}``; the run-time
+        table takes a case's wall time from it where the file exists (:func:`run_times_section`).
     """
     out_md = Path(out_md)
     text = Path(template or DEFAULT_TEMPLATE).read_text(encoding="utf-8")
@@ -534,7 +586,7 @@ def build_report(
             runs,
             {f"sensitivity: {k}": v["path"] for k, v in (sensitivity or {}).get(
                 "variants", {}).items()},
-            build_elapsed_s(build_stamp)),
+            build_elapsed_s(build_stamp), run_benchmarks),
     }
     md = render(text, values)
     write_text(md, out_md)

@@ -1,15 +1,28 @@
 """Per-case run files (docs/run_output.md): histories and snapshots as an xarray Dataset.
 
-Written with :func:`sandrepro.solver.history.write_netcdf` (atomic).
+Written with :func:`sandrepro.solver.history.write_netcdf` (atomic). A case that is the same
+model as another (:func:`sandrepro.config.model_key`) gets the model's run file with its own
+:data:`PER_CASE_ATTRIBUTES` (:func:`write_case_run`).
 """
 
 from __future__ import annotations
 
+import shutil
+from collections.abc import Mapping
+from pathlib import Path
+
+import netCDF4
 import numpy as np
 import xarray as xr
 
 from sandrepro import __version__
+from sandrepro.io.atomic import atomic_path
 from sandrepro.io.provenance import git_commit
+
+#: Run-file attributes that name the case rather than its model: the only ones in which the run
+#: files of two cases of one model differ (with ``model_key`` and ``model_case``, which say what
+#: was simulated: :func:`write_case_run`).
+PER_CASE_ATTRIBUTES = ("case", "study", "label")
 
 #: Every time history of a run file: name -> (units, long_name). The one registry of history
 #: variables: the run files, the study datasets (:data:`sandrepro.analysis.datasets.
@@ -106,3 +119,25 @@ def run_dataset(rows: list[dict], snaps: list[dict], units: dict, attrs: dict,
     ds.attrs.setdefault("sandrepro_version", __version__)
     ds.attrs.setdefault("git_commit", git_commit())
     return ds
+
+
+def write_case_run(model_run: str | Path, output: str | Path, case_attrs: Mapping[str, str],
+                   model_key: str) -> Path:
+    """Write ``output``: the run file ``model_run`` as the run file of one case of its model.
+
+    The copy is byte for byte but for its global attributes: ``case_attrs`` (exactly the
+    :data:`PER_CASE_ATTRIBUTES`) replace the model run's, ``model_key`` records the model
+    (:func:`sandrepro.config.model_key`) and ``model_case`` the case it was run as (the model
+    run's own ``case``). Every variable, and every other attribute (``failure`` of a run the
+    checks stopped included), stays as it is. Atomic (:func:`sandrepro.io.atomic.atomic_path`).
+    """
+    if set(case_attrs) != set(PER_CASE_ATTRIBUTES):
+        raise ValueError(f"case attributes {sorted(case_attrs)}: expected exactly "
+                         f"{sorted(PER_CASE_ATTRIBUTES)}")
+    with atomic_path(output) as tmp:
+        shutil.copyfile(model_run, tmp)
+        with netCDF4.Dataset(tmp, "a") as nc:
+            run_as = nc.getncattr("case") if "case" in nc.ncattrs() else "unknown"
+            nc.setncatts({**{k: str(v) for k, v in case_attrs.items()},
+                          "model_key": str(model_key), "model_case": str(run_as)})
+    return Path(output)

@@ -1,0 +1,117 @@
+"""Each distinct model runs once: the model key of a case (sandrepro.config.model_key) and the
+per-case run file written from its model's run (sandrepro.io.run_files.write_case_run)."""
+
+import copy
+import subprocess
+import sys
+
+import netCDF4
+import pytest
+import xarray as xr
+from synthetic_runs import RunSpec, write_run
+
+from sandrepro import config as cfg
+from sandrepro.io.atomic import stale_temporaries
+from sandrepro.io.run_files import PER_CASE_ATTRIBUTES, write_case_run
+
+#: The paper cases that are the same model as an earlier case (issue 12).
+PAPER_DUPLICATES = {
+    "shape_1to1_traction": "size_1.00mm_traction",
+    "shape_1to1_braking": "size_1.00mm_braking",
+    "number_case1_traction": "size_2.00mm_traction",
+    "number_case1_braking": "size_2.00mm_braking",
+}
+
+
+def _changed(config, block, key, value):
+    out = copy.deepcopy(config)
+    out[block][key] = value
+    return out
+
+
+def test_the_paper_config_has_17_distinct_models_of_21_cases(paper_config):
+    models = cfg.model_cases(paper_config)
+    assert len(cfg.cases(paper_config)) == 21 and len(models) == 17
+    pairs = {names[1]: names[0] for names in models.values() if len(names) > 1}
+    assert pairs == PAPER_DUPLICATES
+    assert all(len(names) <= 2 for names in models.values())
+
+
+def test_model_key_ignores_the_case_names_and_the_analysis_blocks(paper_config):
+    key = cfg.model_key(paper_config, "size_1.00mm_traction")
+    assert cfg.model_key(paper_config, "shape_1to1_traction") == key
+    assert cfg.model_key(paper_config, cfg.get_case(paper_config, "shape_1to1_traction")) == key
+    neutral = copy.deepcopy(paper_config)
+    neutral["sensitivity"]["case"] = None
+    neutral["analysis"] = {**neutral["analysis"], "grid_step_mm": 1.0}
+    neutral["cases"] = neutral["cases"][:2]
+    assert cfg.model_key(neutral, "size_1.00mm_traction") == key
+
+
+@pytest.mark.parametrize("block, name, value", [
+    ("mesh", "element_size", 0.05),                  # the particle mesh
+    ("particles", "start", 50.0),                    # its placement
+    ("rail", "fine_size", 0.05),                     # the rail mesh
+    ("simulation", "wheel_speed", 10000.0),          # the run config
+    ("robustness", "energy_error_limit", 0.5),
+    ("friction", "particle", 0.3),
+])
+def test_model_key_changes_with_what_defines_the_run(paper_config, block, name, value):
+    key = cfg.model_key(paper_config, "size_1.00mm_traction")
+    assert cfg.model_key(_changed(paper_config, block, name, value),
+                         "size_1.00mm_traction") != key
+
+
+def test_model_key_changes_with_the_operation_and_the_particles(paper_config):
+    keys = {cfg.model_key(paper_config, name) for name in (
+        "size_1.00mm_traction", "size_1.00mm_braking", "size_0.71mm_traction",
+        "shape_2to1_traction", "number_case2_traction")}
+    assert len(keys) == 5
+
+
+def test_model_key_needs_no_mesher(root):
+    code = ("import sys; from sandrepro import config as c; "
+            "k = c.model_cases(c.load('config/config.yaml')); "
+            "assert 'gmsh' not in sys.modules, 'gmsh imported'; print(len(k))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "17"
+
+
+def test_the_largest_particle_has_the_largest_area(paper_config):
+    cases = cfg.cases(paper_config)
+    largest = max(cases.values(), key=lambda c: c.particle_area)
+    assert largest.name == "size_2.80mm_braking"
+    assert largest.particle_area == pytest.approx(3.141592653589793 / 4 * 2.8 ** 2)
+
+
+def test_two_cases_of_one_model_differ_only_in_their_case_attributes(tmp_path):
+    model = write_run(RunSpec("size", "1.00mm", "traction"), tmp_path / "models" / "k.nc")
+    with netCDF4.Dataset(model, "a") as nc:
+        nc.setncattr("failure", "energy balance error 0.3 > 0.25")
+    a = write_case_run(model, tmp_path / "runs" / "size_1.00mm_traction.nc",
+                       {"case": "size_1.00mm_traction", "study": "size", "label": "1.00mm"},
+                       "k")
+    b = write_case_run(model, tmp_path / "runs" / "shape_1to1_traction.nc",
+                       {"case": "shape_1to1_traction", "study": "shape", "label": "1to1"}, "k")
+    with xr.open_dataset(model) as m, xr.open_dataset(a) as da, xr.open_dataset(b) as db:
+        xr.testing.assert_identical(da.drop_attrs(), db.drop_attrs())
+        xr.testing.assert_identical(da.drop_attrs(), m.drop_attrs())
+        differ = {k for k in set(da.attrs) | set(db.attrs) if da.attrs.get(k) != db.attrs.get(k)}
+        assert differ == set(PER_CASE_ATTRIBUTES)
+        assert db.attrs["study"] == "shape" and db.attrs["label"] == "1to1"
+        for ds in (da, db):
+            assert ds.attrs["model_key"] == "k"
+            assert ds.attrs["model_case"] == m.attrs["case"] == "size_1.00mm_traction"
+            assert ds.attrs["failure"] == m.attrs["failure"]
+        assert set(da.attrs) - set(m.attrs) == {"model_key", "model_case"}
+    assert not stale_temporaries(a) and not stale_temporaries(b)
+
+
+def test_case_run_needs_exactly_the_case_attributes(tmp_path):
+    model = write_run(RunSpec("size", "1.00mm", "traction"), tmp_path / "k.nc")
+    out = tmp_path / "runs" / "x.nc"
+    with pytest.raises(ValueError, match="expected exactly"):
+        write_case_run(model, out, {"case": "x", "study": "size"}, "k")
+    assert not out.exists() and not stale_temporaries(out)
