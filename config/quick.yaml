@@ -11,7 +11,8 @@
 # - the rail is shorter, with the fine 0.1 mm stretch only where the fragments go (32-62 mm);
 #   a 0.2 mm rail surface makes the braking runs unstable (energy error past its limit);
 # - three small cases: 0.71 mm under traction and braking (Figs. 4-6, 12) and "case2" as two
-#   0.71 mm particles under braking (Figs. 10, 11);
+#   0.71 mm particles under braking (Figs. 10, 11); "case1", one 0.71 mm particle under
+#   traction, is the same model as the 0.71 mm traction case: run once, two run files;
 # - the sensitivity reruns the 0.71 mm traction case once, at twice the wheel speed (half the
 #   steps); the paper config's variants are switched off (null).
 materials:
@@ -41,6 +42,11 @@ cases:
   label: 0.71mm
   operation: braking
   particle: {diameter: 0.71}
+- study: number
+  label: case1
+  operation: traction
+  particle: {diameter: 0.71}
+  count: 1
 - study: number
   label: case2
   operation: braking

@@ -64,7 +64,7 @@ def test_quick_profile_datasets_have_the_expected_shape(quick_build):
     dest, config, _ = quick_build
     travel = config["wheel"]["travel"]
     expected = {"size": {"size_0.71mm_traction", "size_0.71mm_braking"},
-                "number": {"number_case2_braking"}}
+                "number": {"number_case1_traction", "number_case2_braking"}}
     assert {p.stem for p in (dest / "results" / "datasets").glob("*.nc")} == set(expected)
     for study, cases in expected.items():
         with xr.open_dataset(dest / "results" / "datasets" / f"{study}.nc") as ds:
@@ -97,10 +97,31 @@ def test_quick_profile_writes_claims_and_report(quick_build):
     section = md.split("## Sensitivity", 1)[1].split("\n## ", 1)[0]
     assert "`simulation.wheel_speed` = 40000.0" in section and "| base |" in section
     times = md.split("## Run times", 1)[1].split("\n## ", 1)[0]
-    for case in ("size_0.71mm_traction", "size_0.71mm_braking", "number_case2_braking"):
+    for case in ("size_0.71mm_traction", "size_0.71mm_braking", "number_case1_traction",
+                 "number_case2_braking"):
         assert f"| {case} |" in times
+    # number_case1_traction is the 0.71 mm traction model: run once, its benchmark read
+    assert "- 4 case runs (3 distinct models, each run once):" in times
+    assert "Wall times of 4 case runs from the workflow's benchmark files" in times
     assert "| sensitivity: double_speed |" in times
     assert "Whole build, from its start stamp to this report:" in times
     assert "n/a" not in times.split("Whole build", 1)[1]
     # the start stamp is temporary: removed once the report has it
     assert not (dest / "results" / "build_start.json").exists()
+
+
+def test_quick_profile_runs_a_shared_model_once(quick_build):
+    """number_case1_traction (one 0.71 mm particle) is the model of size_0.71mm_traction."""
+    dest, _, _ = quick_build
+    models = {p.stem for p in (dest / "results" / "models").glob("*.nc")}
+    benchmarks = {p.stem for p in (dest / "results" / "benchmarks" / "simulate").glob("*.tsv")}
+    assert len(models) == 3 and benchmarks - {"warm_numba"} == models
+    runs = dest / "results" / "runs"
+    with (xr.open_dataset(runs / "size_0.71mm_traction.nc") as a,
+          xr.open_dataset(runs / "number_case1_traction.nc") as b):
+        xr.testing.assert_identical(a.drop_attrs(), b.drop_attrs())
+        differ = {k for k in set(a.attrs) | set(b.attrs) if a.attrs.get(k) != b.attrs.get(k)}
+        assert differ == {"case", "study", "label"}
+        assert b.attrs["case"] == "number_case1_traction" and b.attrs["study"] == "number"
+        assert a.attrs["model_key"] == b.attrs["model_key"]
+        assert b.attrs["model_case"] == "size_0.71mm_traction"
