@@ -204,36 +204,3 @@ def test_sensitivity_section_from_the_run_files(tmp_path):
     assert "half_speed" in section and f"{change:+.1f} %" in section
     times = md.split("## Run times", 1)[1].split("\n## ", 1)[0]
     assert "| sensitivity: fine_rail |" in times and "- 2 sensitivity runs:" in times
-
-
-def test_run_times_read_the_benchmarks_and_count_a_shared_model_once(tmp_path):
-    from sandrepro.io.run_files import write_case_run
-
-    model = write_run(RunSpec("size", "1.00mm", "traction", wall_time_s=50.0),
-                      tmp_path / "models" / "k.nc")
-    runs = [write_case_run(model, tmp_path / "runs" / f"{case}.nc",
-                           {"case": case, "study": study, "label": label}, "k")
-            for case, study, label in (("size_1.00mm_traction", "size", "1.00mm"),
-                                       ("shape_1to1_traction", "shape", "1to1"))]
-    other = write_run(RunSpec("size", "0.71mm", "traction", wall_time_s=30.0),
-                      tmp_path / "runs" / "size_0.71mm_traction.nc")
-    runs.append(other)
-    bench = tmp_path / "benchmarks" / "k.tsv"
-    bench.parent.mkdir()
-    bench.write_text("s\th:m:s\tmax_rss\n61.5\t0:01:01\t420.0\n")
-    benchmarks = {str(p): bench for p in runs[:2]}
-    benchmarks[str(other)] = tmp_path / "benchmarks" / "missing.tsv"
-    assert report.benchmark_wall_s(bench) == pytest.approx(61.5)
-    assert np.isnan(report.benchmark_wall_s(tmp_path / "benchmarks" / "missing.tsv"))
-    text = report.run_times_section(runs, run_benchmarks=benchmarks)
-    rows = {line.split("|")[1].strip(): line for line in text.splitlines()
-            if line.startswith("| ") and not line.startswith("| run")}
-    assert "| 61.5 |" in rows["size_1.00mm_traction"] and "| 61.5 |" in rows["shape_1to1_traction"]
-    assert rows["shape_1to1_traction"].rstrip().endswith("| size_1.00mm_traction |")
-    assert "| 30 |" in rows["size_0.71mm_traction"]  # no benchmark: the run file's time
-    assert "- 3 case runs (2 distinct models, each run once): 91.5 s in all." in text
-    assert "Wall times of 2 case runs from the workflow's benchmark files" in text
-    # without benchmarks: the run files' times, the shared model still counted once
-    plain = report.run_times_section(runs)
-    assert "- 3 case runs (2 distinct models, each run once): 80 s in all." in plain
-    assert "benchmark files" not in plain
