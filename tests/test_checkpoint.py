@@ -235,17 +235,24 @@ def test_checkpoint_of_another_config_is_refused_and_fresh_starts_over(tiny):
 
 @pytest.mark.slow
 def test_interrupted_snakemake_rerun_redoes_only_the_incomplete_job(root, tmp_path):
-    """Two tiny cases through the real rules; Snakemake killed during the second run."""
+    """Two tiny cases through the real rules; Snakemake killed during the second run.
+
+    Each case is its own model: the runs checkpoint beside ``results/models/{key}.nc``.
+    """
     import shutil
     import sys
+
+    from sandrepro import config as cfg
 
     for name in ("Snakefile", "workflow", "report"):
         src = root / name
         (shutil.copytree if src.is_dir() else shutil.copy)(src, tmp_path / name)
     (tmp_path / "config").mkdir()
-    write_tiny_config(root, tmp_path / "config" / "config.yaml",
-                      operations=("traction", "braking"))
-    runs = [tmp_path / f"results/runs/size_0.71mm_{op}.nc" for op in ("traction", "braking")]
+    config = write_tiny_config(root, tmp_path / "config" / "config.yaml",
+                               operations=("traction", "braking"))
+    cases = [f"size_0.71mm_{op}" for op in ("traction", "braking")]
+    keys = {c: cfg.model_key(cfg.load(config), c) for c in cases}
+    runs = [tmp_path / f"results/models/{keys[c]}.nc" for c in cases]
     smk_env = env()
     smk_env["PATH"] = os.path.dirname(sys.executable) + os.pathsep + smk_env.get("PATH", "")
 
@@ -260,7 +267,7 @@ def test_interrupted_snakemake_rerun_redoes_only_the_incomplete_job(root, tmp_pa
                 return a, b
         return None
 
-    targets = [str(p.relative_to(tmp_path)) for p in runs]
+    targets = [f"results/runs/{c}.nc" for c in cases]
     with open(tmp_path / "smk.log", "w") as log:
         proc = subprocess.Popen([sys.executable, "-m", "snakemake", "--cores", "1", *targets],
                                 cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT,
@@ -285,6 +292,7 @@ def test_interrupted_snakemake_rerun_redoes_only_the_incomplete_job(root, tmp_pa
     run_log = (tmp_path / "logs" / "simulate" / f"{second.stem}.log").read_text()
     assert "resuming from checkpoint" in run_log
     assert second.is_file() and not ck.exists()
+    assert all((tmp_path / t).is_file() for t in targets)
 
 
 @pytest.mark.slow
