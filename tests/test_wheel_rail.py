@@ -4,10 +4,12 @@ import math
 
 import numpy as np
 import pytest
+from robustness_helpers import CASE, write_tiny_config
 
+from sandrepro import config as cfg
 from sandrepro import wheel_rail as wr
 from sandrepro.solver.wheel_contact import W_MAXPEN
-from sandrepro.verify.wheel_rail_cases import _config
+from sandrepro.verify.wheel_rail_cases import paper_config_with
 
 # A coarse, short rail that settles in a few seconds (the paper config is in verify).
 COARSE = {
@@ -34,7 +36,7 @@ def test_hertz_profile_fit_recovers_an_exact_profile():
 
 @pytest.fixture(scope="module")
 def settled():
-    cfg = _config(COARSE)
+    cfg = paper_config_with(COARSE)
     setup = wr.build(cfg, None, "braking")
     st = setup.solver.initial_state()
     ws = wr.initial_wheel_state(setup)
@@ -73,7 +75,7 @@ def test_wheel_contact_penetration_is_a_small_fraction_of_the_element(settled):
 def test_short_run_without_particle_has_no_adhesion(operation, tmp_path):
     from sandrepro.solver.history import write_netcdf
 
-    cfg = _config({**COARSE, "wheel.travel": 1.0, "simulation.output_interval": 0.25,
+    cfg = paper_config_with({**COARSE, "wheel.travel": 1.0, "simulation.output_interval": 0.25,
                    "simulation.wheel_speed": 40000.0})
     setup = wr.build(cfg, None, operation)
     res = wr.run(setup, travel=1.0, progress=False)
@@ -111,7 +113,7 @@ def test_crushed_particle_breaks_and_no_fragment_passes_through():
 def test_fragment_count_is_one_per_particle_until_elements_go_then_one_per_triangle():
     """Fragments are groups of triangles joined by intact cohesive elements."""
     coarse = dict(COARSE, **{"rail.x_max": 80.0, "particles.start": 50.0})
-    cfg = _config(coarse)
+    cfg = paper_config_with(coarse)
     for case, particles in (("size_0.71mm_traction", 1), ("number_case2_braking", 4)):
         setup = wr.build(cfg, case)
         n_tri = setup.particle_triangles.shape[0]
@@ -139,3 +141,27 @@ def test_adhesion_enhancement_is_the_signed_wheel_force_over_the_load():
     assert wr.adhesion_enhancement(1200.0, 60000.0, traction=True) == pytest.approx(0.02)
     assert wr.adhesion_enhancement(-1800.0, 60000.0, traction=False) == pytest.approx(0.03)
     assert wr.adhesion_enhancement(1200.0, 60000.0, traction=False) == pytest.approx(-0.02)
+
+
+def test_run_records_the_mass_added_to_each_body(tmp_path, root):
+    """added_mass_particle / _rail: model mass over density x area of that body, less one."""
+    config = cfg.load(write_tiny_config(root, tmp_path / "tiny.yaml"))
+    setup = wr.build(config, CASE)
+    nodes, tri = setup.solver.model.nodes, setup.solver.model.triangles
+    p = nodes[tri]
+    area = 0.5 * np.abs((p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1])
+                        - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0]))
+    nr, mr = setup.n_rail_nodes, setup.n_rail_triangles
+    rho_rail = config["materials"]["rail"]["density"]
+    rho_particle = config["materials"]["particle"]["density"]
+    physical_particle = rho_particle * area[mr:].sum()  # t, thickness 1 mm
+    physical_rail = rho_rail * area[:mr].sum()
+    mass = setup.solver.mass
+    assert setup.added_mass_particle == pytest.approx(
+        mass[nr:].sum() / physical_particle - 1.0, rel=1e-9)
+    assert setup.added_mass_rail == pytest.approx(mass[:nr].sum() / physical_rail - 1.0,
+                                                  rel=1e-9)
+    # today's contact-spring mass scaling makes the particle several times too heavy
+    # (issue: faithful contact); the attribute must say so, not hide it in the model total
+    assert setup.added_mass_particle > 1.0
+    assert 0.0 < setup.added_mass_rail < setup.added_mass_particle

@@ -224,7 +224,8 @@ def cmd_run(args) -> int:
     print(
         f"{case.name}: {setup.solver.model.n_triangles} triangles "
         f"({setup.particle_triangles.shape[0]} particle), {setup.particle_cohesive} cohesive, "
-        f"dt {setup.solver.dt:.3g} s, added mass {setup.added_mass_percent:.2f} %",
+        f"dt {setup.solver.dt:.3g} s, added mass {setup.added_mass_percent:.2f} % "
+        f"(particle x{1 + setup.added_mass_particle:.2f}, rail x{1 + setup.added_mass_rail:.3f})",
         file=sys.stderr,
     )
     est = wheel_rail.estimate_resources(setup)

@@ -16,7 +16,7 @@ from sandrepro.config import default_config_path, load
 from sandrepro.verify import check, register, result
 
 
-def _config(overrides: dict) -> dict:
+def paper_config_with(overrides: dict) -> dict:
     """The paper config with ``{"block.key": value}`` overrides, validated."""
     from sandrepro.config import validate
 
@@ -53,7 +53,7 @@ def hertz(load: float = 60000.0, radius: float = 500.0, depth: float = 150.0,
     if compare_paper_rail:
         cases.append(("paper rail", paper_depth, half_length))
     for label, d, hl in cases:
-        cfg = _config({**base, "rail.depth": d, "rail.x_min": -hl, "rail.x_max": hl,
+        cfg = paper_config_with({**base, "rail.depth": d, "rail.x_min": -hl, "rail.x_max": hl,
                        "rail.fine_x_min": hl - 20.0, "rail.fine_x_max": hl - 10.0,
                        "rail.grading_distance": min(15.0, d / 3)})
         setup = wr.build(cfg, None, "braking")
@@ -104,7 +104,7 @@ def no_particle(travel: float = 110.0, operations: tuple = ("traction", "braking
     checks = []
     extra = {}
     for op in operations:
-        cfg = _config({"wheel.travel": travel, "simulation.wheel_speed": wheel_speed,
+        cfg = paper_config_with({"wheel.travel": travel, "simulation.wheel_speed": wheel_speed,
                        "rail.surface_size": surface_size, "rail.fine_size": fine_size,
                        "simulation.preload_time": preload_time})
         setup = wr.build(cfg, None, op)
@@ -148,7 +148,7 @@ def crush(case: str = "size_0.71mm_traction", start: float = 35.0, travel: float
                      "rail.fine_x_min": start - 10.0, "rail.fine_x_max": start + 15.0,
                      "rail.surface_size": 1.0, "rail.depth_size": 8.0,
                      "rail.grading_distance": 10.0})
-    cfg = _config(over)
+    cfg = paper_config_with(over)
     setup = wr.build(cfg, case)
     res = wr.run(setup, travel=travel, progress=False)
     ds = res.dataset

@@ -335,6 +335,8 @@ def _run_info(setup: WheelRailSetup, st: State, preload: dict, wall: float) -> d
         "dt_s": sv.dt,
         "dt_contact_s": setup.dt_contact,
         "added_mass_percent": setup.added_mass_percent,
+        "added_mass_particle": setup.added_mass_particle,
+        "added_mass_rail": setup.added_mass_rail,
         "steps": st.step,
         "wall_time_s": wall,
         "config_hash": run_config_hash(setup.config),

@@ -50,7 +50,10 @@ class WheelRailSetup:
     particle_cohesive : number of cohesive elements.
     wp : :data:`WheelParams`; cd : :data:`sandrepro.contact.ContactData`.
     rail_top_nodes : global indices of the rail top nodes, sorted by x.
-    added_mass_percent : mass added by mass scaling, % of the model mass.
+    added_mass_percent : mass added by mass scaling, % of the model's physical mass.
+    added_mass_particle, added_mass_rail : mass added to each body (contact-spring and
+        fixed mass scaling), over that body's physical mass (density x area x thickness):
+        a fraction, 0 where nothing is added (and for the particle of a run without one).
     """
 
     config: dict
@@ -65,6 +68,8 @@ class WheelRailSetup:
     rail_top_nodes: np.ndarray
     added_mass_percent: float
     dt_contact: float
+    added_mass_particle: float
+    added_mass_rail: float
 
 
 def simulation_options(config: dict) -> dict:
@@ -141,13 +146,21 @@ def build(config: dict, case: str | Case | None, operation: str | None = None, *
     solver, dt_contact = _solver(model, k_max, zeta, safety, target)
     m0 = float(base_mass.sum())
     added = 100.0 * (float(solver.mass.sum()) - m0) / m0
+    added_rail = added_mass_fraction(solver.mass[:nr], base_mass[:nr])
+    added_particle = added_mass_fraction(solver.mass[nr:], base_mass[nr:])
     cd = _contact_data(config, sim, rail, pm, nodes, coh, solver, coef, l_max, zeta)
     return WheelRailSetup(
         config, case, solver, nr, mr,
         pm.triangles + nr if pm is not None else np.zeros((0, 3), np.int64),
         int(coh.shape[0]), _wheel_params(config, sim, operation), cd,
-        rail.top_nodes.astype(np.int64), added, dt_contact,
+        rail.top_nodes.astype(np.int64), added, dt_contact, added_particle, added_rail,
     )
+
+
+def added_mass_fraction(mass: np.ndarray, physical_mass: np.ndarray) -> float:
+    """Mass added to a body over its physical mass (t / t); 0 for a body with no mass."""
+    m0 = float(physical_mass.sum())
+    return (float(mass.sum()) - m0) / m0 if m0 > 0.0 else 0.0
 
 
 def _assemble(rail, pm):
