@@ -8,6 +8,7 @@ from robustness_helpers import CASE, write_tiny_config
 
 from sandrepro import config as cfg
 from sandrepro import wheel_rail as wr
+from sandrepro.solver import integrator
 from sandrepro.solver.wheel_contact import W_MAXPEN
 from sandrepro.verify.wheel_rail_cases import paper_config_with
 
@@ -165,3 +166,26 @@ def test_run_records_the_mass_added_to_each_body(tmp_path, root):
     # (issue: faithful contact); the attribute must say so, not hide it in the model total
     assert setup.added_mass_particle > 1.0
     assert 0.0 < setup.added_mass_rail < setup.added_mass_particle
+
+
+@pytest.mark.slow
+def test_a_pair_list_that_overflows_mid_step_gives_the_same_run(tmp_path, root, monkeypatch):
+    """A one-entry contact pair list overflows inside the step; grown and finished, it must
+    give the run of a long enough list, bit for bit (integrator.finish_pending_step)."""
+    config = cfg.load(write_tiny_config(root, tmp_path / "tiny.yaml"))
+    config["wheel"]["travel"] = 1.0
+    reference = wr.run(wr.build(config, CASE), progress=False).dataset
+    finished = []
+    real = integrator.finish_pending_step
+
+    def counting(*args):
+        finished.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(integrator, "finish_pending_step", counting)
+    setup = wr.build(config, CASE)
+    setup.cd = setup.cd._replace(pair_seg=np.zeros(1, np.int64))
+    overflowed = wr.run(setup, progress=False).dataset
+    assert finished, "the one-entry pair list never overflowed"
+    for name, var in reference.data_vars.items():
+        assert np.array_equal(var.values, overflowed[name].values, equal_nan=True), name
