@@ -310,3 +310,15 @@ def test_a_checkpoint_that_cannot_be_written_does_not_stop_the_run(tiny, monkeyp
                  log=said.append)
     assert res.checkpoints_written == 0 and res.dataset.sizes["time"] > 40
     assert said and all("not written" in s and "No space left" in s for s in said)
+
+
+def test_mesh_hash_tells_a_moved_node_from_the_same_mesh():
+    """The checkpoint's mesh_hash: a mesh with the same counts but one node moved by one ulp
+    does not resume another's checkpoint; the same arrays (copied) do."""
+    nodes = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    tri = np.array([[0, 1, 2]])
+    coh = np.zeros((0, 4), np.int64)
+    moved = nodes.copy()
+    moved[1, 0] = np.nextafter(1.0, 2.0)
+    assert ckpt.array_hash(nodes, tri, coh) == ckpt.array_hash(nodes.copy(), tri.copy(), coh)
+    assert ckpt.array_hash(nodes, tri, coh) != ckpt.array_hash(moved, tri, coh)

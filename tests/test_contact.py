@@ -12,6 +12,7 @@ import pytest
 
 from sandrepro import contact as C
 from sandrepro.geometry.cohesive_insertion import insert_cohesive
+from sandrepro.solver.solver import spring_stable_dt
 
 ON, MU = C.default_class_tables(0.5)
 
@@ -712,15 +713,39 @@ def test_sliding_block_friction_force_equals_mu_times_normal_load():
 def test_pressure_penalty_gives_the_design_penetration_in_equilibrium():
     """A pressure penalty ``factor E / h`` times the tributary length (the wheel-rail
     model's choice) holds a contact pressure ``p`` at the penetration ``p h / (factor E)``."""
-    e_quartz, h, factor, p = 63000.0, 0.1, 2.0, 3000.0  # MPa, mm, -, MPa
-    k = factor * e_quartz / h * h  # N/mm, tributary length h
-    x, seg, cls = block_on_rail(0.0)
-    s = Scene(x, seg, cls, k=k, capture=0.02)
-    s.x[2:, 1] = -p * h / (factor * e_quartz)
-    s.build()
-    f, pen, _ = s.forces()
-    np.testing.assert_allclose(f[2:, 1], p * h, rtol=1e-12)  # p times tributary area 0.1 mm^2
-    assert pen < 0.05 * h
+    e_quartz, h, factor = 63000.0, 0.1, 2.0  # MPa, mm, -
+    k = factor * e_quartz  # N/mm: factor E / h times the tributary length h
+    for p in (1000.0, 3000.0, 6000.0):  # MPa, up to twice the paper's Hertz peak
+        x, seg, cls = block_on_rail(0.0)
+        s = Scene(x, seg, cls, k=k, capture=0.02)
+        design = p * h / (factor * e_quartz)  # mm
+        assert design < 0.05 * h  # under 5 % of the element up to 6 GPa
+        s.x[2:, 1] = -design
+        s.build()
+        f, pen, _ = s.forces()
+        np.testing.assert_allclose(f[2:, 1], p * h, rtol=1e-12)  # p times tributary area
+        assert pen == pytest.approx(design, rel=1e-12)
+
+
+@pytest.mark.parametrize("m_master", [np.inf, 3e-12])
+def test_spring_stable_dt_is_the_central_difference_limit(m_master):
+    """The contact increment rule: a node pair on a penalty spring is stable just below
+    ``spring_stable_dt`` of the pair's mass and grows without bound just above it."""
+    k, m = 1.26e5, 3.6e-12  # N/mm, t (a 0.1 mm quartz node)
+    m_pair = m if np.isinf(m_master) else m * m_master / (m + m_master)
+    dt_crit = float(spring_stable_dt(m_pair, k))
+
+    def amplitude(dt):
+        u, w = 1e-3, 0.0  # relative displacement (mm) and velocity (mm/s)
+        peak = 0.0
+        for _ in range(400):
+            w -= dt * k / m_pair * u
+            u += dt * w
+            peak = max(peak, abs(u))
+        return peak
+
+    assert amplitude(0.99 * dt_crit) < 0.2
+    assert amplitude(1.01 * dt_crit) > 1.0
 
 
 def test_segment_contact_step_rebuilds_only_when_needed():

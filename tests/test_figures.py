@@ -71,8 +71,15 @@ def _draw(name, data, paper_config, outputs):
         fig12_fragments.draw(sorted(runs.items()), outputs)
 
 
-#: Every figure but Fig. 3 (drawn from meshes by test_workflow.py's fig03 build).
-FIGURES = [name for name, figure in REGISTRY.items() if figure.reads != "meshes"]
+#: Every figure but Fig. 3 (drawn from meshes by test_workflow.py's fig03 build), written
+#: out so that a figure dropped from the registry fails here instead of losing its test.
+FIGURES = ["fig01", "fig02", "fig04", "fig05", "fig06", "fig07", "fig08", "fig10", "fig11",
+           "fig12"]
+
+
+def test_the_registry_holds_every_paper_figure():
+    assert sorted(REGISTRY) == sorted([*FIGURES, "fig03"])
+    assert [n for n, f in REGISTRY.items() if f.reads == "meshes"] == ["fig03"]
 
 
 @pytest.mark.parametrize("name", FIGURES)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import yaml
 
-from sandrepro.io.provenance import ANALYSIS_ONLY_BLOCKS, config_hash
+from sandrepro.io.provenance import MODEL_NEUTRAL_BLOCKS, config_hash
 
 
 class ConfigError(ValueError):
@@ -258,29 +258,24 @@ def get_case(config: dict, name: str) -> Case:
     return all_cases[name]
 
 
-#: Config blocks that do not define a case's model (:func:`model_key`): the sensitivity reruns
-#: and the analysis stage read them, and the case list stands for the one case's own entry.
-MODEL_NEUTRAL_BLOCKS = ("sensitivity", "cases", *ANALYSIS_ONLY_BLOCKS)
-
-
 def model_key(config: dict, case: str | Case) -> str:
     """Key (16 hex digits) of the model a case runs: equal keys, identical simulations.
 
     It hashes what defines the run: the case's particles (full axes in mm, in placement
     order), which with the ``particles`` and ``mesh`` blocks fix the particle mesh and its
     placement on the rail; the operation; and every other block of the run config
-    (``results/config.yaml``) but :data:`MODEL_NEUTRAL_BLOCKS`. The study, label and name of
-    the case are left out: ``shape_1to1_traction`` (axes 1.00 x 1.00 mm) and
+    (``results/config.yaml``) but
+    :data:`sandrepro.io.provenance.MODEL_NEUTRAL_BLOCKS`. The study, label and name of the
+    case are left out: ``shape_1to1_traction`` (axes 1.00 x 1.00 mm) and
     ``size_1.00mm_traction`` (diameter 1.00 mm) share a key. No meshing.
     """
     if isinstance(case, str):
         case = get_case(config, case)
-    model = {k: v for k, v in config.items() if k not in MODEL_NEUTRAL_BLOCKS}
-    model["case_model"] = {
+    case_model = {
         "operation": case.operation,
         "particles": [[p.major, p.minor] for p in case.particles],
     }
-    return config_hash(model)
+    return config_hash({**config, "case_model": case_model}, MODEL_NEUTRAL_BLOCKS)
 
 
 def model_cases(config: dict) -> dict[str, list[str]]:

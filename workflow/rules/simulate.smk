@@ -1,20 +1,19 @@
 # Simulation: one explicit wheel-rail run per distinct model (sandrepro run), and from it the
 # run file of every case that is that model (netCDF per docs/run_output.md).
 
-from sandrepro.io.provenance import ANALYSIS_ONLY_BLOCKS
+from sandrepro.io.provenance import RUN_NEUTRAL_BLOCKS
 
 
-# Analysis-only blocks stay out of the runs' config, so editing them reruns no simulation
-# (the checkpoints ignore the same blocks: sandrepro.io.checkpoint.NEUTRAL_BLOCKS; a run's
-# config hash leaves out sandrepro.io.provenance.ANALYSIS_ONLY_BLOCKS).
-RUN_CONFIG_EXCLUDES = ("sensitivity", *ANALYSIS_ONLY_BLOCKS)
+# The analysis and sensitivity blocks stay out of the runs' config (RUN_NEUTRAL_BLOCKS), so
+# editing them reruns no simulation; sandrepro.io.provenance derives the checkpoint's and the
+# model key's lists from the same one.
 
 
 rule effective_config:
     output:
         "results/config.yaml",
     params:
-        config=lambda wc: {k: v for k, v in config.items() if k not in RUN_CONFIG_EXCLUDES},
+        config=lambda wc: {k: v for k, v in config.items() if k not in RUN_NEUTRAL_BLOCKS},
     log:
         "logs/simulate/effective_config.log",
     message:

@@ -18,6 +18,7 @@ float64 reads back bit for bit. Units are those of the arrays' owners (mm, N, s,
 
 from __future__ import annotations
 
+import hashlib
 import json
 import zipfile
 from pathlib import Path
@@ -26,7 +27,7 @@ import numpy as np
 
 from sandrepro import __version__
 from sandrepro.io.atomic import atomic_path, stale_temporaries
-from sandrepro.io.provenance import ANALYSIS_ONLY_BLOCKS, config_hash
+from sandrepro.io.provenance import CHECKPOINT_NEUTRAL_BLOCKS, config_hash
 from sandrepro.numba_cache import package_source_hash
 
 #: Version of the checkpoint layout; a different one is refused.
@@ -35,8 +36,6 @@ FORMAT = 1
 SUFFIX = ".ckpt.npz"
 #: Array name of the JSON header inside the ``.npz``.
 HEADER_KEY = "__header__"
-#: Config blocks that do not change the results (left out of the config hash).
-NEUTRAL_BLOCKS = ("robustness", "sensitivity", *ANALYSIS_ONLY_BLOCKS)
 
 
 class CheckpointError(ValueError):
@@ -58,6 +57,17 @@ def source_hash() -> str:
     return package_source_hash()[:16]
 
 
+def array_hash(*arrays: np.ndarray) -> str:
+    """Short SHA-256 of arrays' dtypes, shapes and bytes (a mesh read from a file or meshed
+    again resumes a checkpoint only if it is the same mesh, node for node)."""
+    h = hashlib.sha256()
+    for a in arrays:
+        a = np.ascontiguousarray(a)
+        h.update(f"{a.dtype.str}{a.shape}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()[:16]
+
+
 def fingerprint(config: dict, case: str, **run_options) -> dict:
     """What a checkpoint must match to be resumed (JSON-serialisable dict).
 
@@ -68,7 +78,7 @@ def fingerprint(config: dict, case: str, **run_options) -> dict:
         "format": FORMAT,
         "sandrepro_version": __version__,
         "source_hash": source_hash(),
-        "config_hash": config_hash(config, NEUTRAL_BLOCKS),
+        "config_hash": config_hash(config, CHECKPOINT_NEUTRAL_BLOCKS),
         "case": case,
     }
     out.update({k: run_options[k] for k in sorted(run_options)})

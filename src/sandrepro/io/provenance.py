@@ -17,6 +17,14 @@ from pathlib import Path
 #: Config blocks only the analysis stage reads (study datasets, figures, report): a run does
 #: not depend on them, so they are left out of a run's config hash (:func:`run_config_hash`).
 ANALYSIS_ONLY_BLOCKS = ("analysis",)
+#: Blocks left out of the config the runs get (``results/config.yaml``): the analysis stage's
+#: and the sensitivity reruns' (each rerun applies its own overrides).
+RUN_NEUTRAL_BLOCKS = ("sensitivity", *ANALYSIS_ONLY_BLOCKS)
+#: Blocks a checkpoint's config hash leaves out: those, and the robustness settings.
+CHECKPOINT_NEUTRAL_BLOCKS = ("robustness", *RUN_NEUTRAL_BLOCKS)
+#: Blocks a case's model key leaves out: those, and the case list (the case's own entry
+#: is hashed instead, :func:`sandrepro.config.model_key`).
+MODEL_NEUTRAL_BLOCKS = ("cases", *RUN_NEUTRAL_BLOCKS)
 
 #: Seconds a ``git`` call may take before the commit counts as unknown.
 GIT_TIMEOUT_S = 10

@@ -157,7 +157,6 @@ def snapshots_dataset(snapshots: list[dict], solver=None, attrs: dict | None = N
 def write_netcdf(ds, path) -> Path:
     """Write ``ds`` to ``path`` atomically (temporary file + ``os.replace``)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4")
     return path
@@ -185,7 +184,6 @@ def write_vtu(path, model, snapshot: dict, deformed: bool = False) -> Path:
     import meshio
 
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     x = snapshot["x"]
     u = x - model.nodes
     pts = np.zeros((model.n_nodes, 3))

@@ -118,6 +118,16 @@ def _boundary(model: Model) -> Boundary:
                     float(model.load_ramp_time))
 
 
+def spring_stable_dt(mass, stiffness):
+    """Central-difference limit (s) of point masses ``mass`` (t) on springs ``stiffness`` (N/mm).
+
+    ``2 sqrt(m / k)``: the undamped oscillator ``m u'' = -k u`` stays bounded for
+    ``omega dt <= 2``. For two free masses on one spring pass the pair's mass
+    ``m_1 m_2 / (m_1 + m_2)``. numpy equivalent of itself; arrays or scalars.
+    """
+    return 2.0 * np.sqrt(mass / stiffness)
+
+
 class Solver:
     """A :class:`~sandrepro.solver.model.Model` prepared for the integrator.
 
@@ -289,7 +299,8 @@ class Solver:
         dt = np.inf
         for p in model.planes:
             if len(p.nodes) and p.stiffness > 0:
-                dt = min(dt, 2.0 * math.sqrt(float(mass[np.asarray(p.nodes)].min()) / p.stiffness))
+                dt = min(dt, float(spring_stable_dt(float(mass[np.asarray(p.nodes)].min()),
+                                                      p.stiffness)))
         return dt
 
     # -- state -------------------------------------------------------------------

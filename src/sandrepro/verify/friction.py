@@ -46,7 +46,7 @@ from sandrepro import contact as ct
 from sandrepro.solver.amplitude import smooth_step
 from sandrepro.solver.integrator import WheelStep
 from sandrepro.solver.model import Model
-from sandrepro.solver.solver import DEFAULT_SAFETY, Solver
+from sandrepro.solver.solver import DEFAULT_SAFETY, Solver, spring_stable_dt
 from sandrepro.solver.wheel_contact import (
     W_FRICTION,
     W_MAXPEN,
@@ -285,7 +285,7 @@ def sliding_friction(mu: float = 0.5, reference_mu: float | None = None,
     # ---- increment: bulk and contact springs (a node may carry up to three) in square
     probe = Solver(model)
     sel = cd.k_seg > 0
-    dt_c = float(np.min(2.0 * np.sqrt(probe.mass[sel] / (3.0 * cd.k_seg[sel]))))
+    dt_c = float(np.min(spring_stable_dt(probe.mass[sel], 3.0 * cd.k_seg[sel])))
     dt = DEFAULT_SAFETY / math.sqrt(probe.dt_stable ** -2 + dt_c ** -2)
     sv = Solver(model, dt=dt)
     st = sv.initial_state()

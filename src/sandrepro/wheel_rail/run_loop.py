@@ -120,10 +120,6 @@ OUTPUT_ALLOWANCE_BYTES = 60e6
 ROW_BYTES = 3000
 
 
-
-
-
-
 #: Solver state fields saved in a checkpoint (the arrays of
 #: :class:`~sandrepro.solver.state.State`).
 STATE_FIELDS = ("x", "v", "f", "history", "damage", "deleted", "dissipated", "reaction",
@@ -417,7 +413,8 @@ class _Run:
             setup.config, self.case_name, travel=self.travel, output_interval=self.out_mm,
             snapshot_interval=self.snap_mm, n_nodes=model.n_nodes,
             n_triangles=model.n_triangles, n_cohesive=model.n_cohesive, dt=sv.dt,
-            slip_factor=setup.wp.slip_factor)
+            slip_factor=setup.wp.slip_factor, mesh_hash=ckpt.array_hash(
+                model.nodes, model.triangles, model.cohesive))
         self.wall_before = 0.0
         self.resumed_from = None
         self.n_written = 0

@@ -17,7 +17,7 @@ from sandrepro.geometry.cohesive_insertion import CohesiveMesh
 from sandrepro.geometry.rail import RailMesh
 from sandrepro.materials.traction_separation import params_array
 from sandrepro.solver.model import Model
-from sandrepro.solver.solver import Solver
+from sandrepro.solver.solver import Solver, spring_stable_dt
 from sandrepro.solver.wheel_contact import W_SIZE, W_Y, WheelParams, refresh_surfaces
 
 #: Cohesive-law keys of the config, in the kernel's order.
@@ -75,16 +75,6 @@ class WheelRailSetup:
 def simulation_options(config: dict) -> dict:
     """A copy of the validated config's ``simulation`` block (the schema fills its defaults)."""
     return dict(config["simulation"])
-
-
-def _node_min_edge(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """Shortest edge (mm) of the triangles at each node."""
-    p = nodes[triangles]
-    edge = np.linalg.norm(p - np.roll(p, -1, axis=1), axis=2)
-    h = np.full(nodes.shape[0], np.inf)
-    for k in range(3):
-        np.minimum.at(h, triangles[:, k], np.minimum(edge[:, k], edge[:, (k + 2) % 3]))
-    return h
 
 
 def _max_tributary(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
@@ -217,7 +207,7 @@ def _solver(model: Model, k_max, zeta: float, safety: float, target) -> tuple[So
     probe = Solver(model, safety=safety, mass_scaling_dt=target, fuse_owned=False)
     mass = probe.mass
     sel = np.flatnonzero(k_max > 0)
-    dt_contact = float(np.min(2.0 * np.sqrt(mass[sel] / k_max[sel]))) if sel.size else np.inf
+    dt_contact = float(np.min(spring_stable_dt(mass[sel], k_max[sel]))) if sel.size else np.inf
     dt_contact *= math.sqrt(1.0 + zeta * zeta) - zeta
     dt = safety / math.sqrt(probe.dt_stable ** -2 + dt_contact ** -2)
     solver = Solver(model, safety=safety, dt=dt, mass_scaling_dt=target, fuse_owned=False)
