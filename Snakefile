@@ -9,14 +9,14 @@ include: "workflow/rules/mesh.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/analysis.smk"
-include: "workflow/rules/sensitivity.smk"
+include: "workflow/rules/convergence.smk"
 
 
 # Default target: everything (meshes, every run, the datasets, every figure, the report in
-# Markdown and HTML, the sensitivity runs).
+# Markdown and HTML, the convergence runs).
 rule all:
     input:
         all_targets(),
         analysis_targets(),
-        sensitivity_targets(),
+        convergence_targets(),
     default_target: True

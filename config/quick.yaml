@@ -1,5 +1,5 @@
 # Quick profile: the whole workflow (meshes, runs, datasets, every figure rule, claims, report,
-# one sensitivity variant) in a few minutes; tests/test_workflow_quick.py runs it end to end:
+# one convergence variant) in a few minutes; tests/test_workflow_quick.py runs it end to end:
 #   snakemake --cores 2 --configfile config/quick.yaml
 # Snakemake merges this file over config/config.yaml (blocks key by key, lists replaced), so it
 # repeats every block it changes. Same schema as config.yaml.
@@ -13,8 +13,8 @@
 # - three small cases: 0.71 mm under traction and braking (Figs. 4-6, 12) and "case2" as two
 #   0.71 mm particles under braking (Figs. 10, 11); "case1", one 0.71 mm particle under
 #   traction, is the same model as the 0.71 mm traction case: run once, two run files;
-# - the sensitivity reruns the 0.71 mm traction case once, at twice the wheel speed (half the
-#   steps); the paper config's variants are switched off (null).
+# - the convergence study reruns the 0.71 mm traction case once, at twice the wheel speed
+#   (half the steps); the paper config's variants are switched off (null).
 materials:
   rail: {E: 210000.0, nu: 0.3, density: 7.8e-09}
   particle: {E: 63000.0, nu: 0.22, density: 2.5e-09}
@@ -27,11 +27,15 @@ rail: {depth: 50.0, x_min: -30.0, x_max: 85.0, fine_x_min: 32.0, fine_x_max: 62.
 particles: {start: 40.0, initial_gap: 0.0, row_gap: 1.0}
 mesh: {element_size: 0.1, algorithm: 6, boundary_seed_factor: 1.15}
 friction: {particle: 0.5, wheel_rail: 0.0}
-sensitivity:
-  case: size_0.71mm_traction
+convergence:
+  cases: [size_0.71mm_traction]
   variants:
+    penalty_half: null
+    penalty_double: null
+    half_increment: null
     half_speed: null
     fine_rail: null
+    damping_5pct: null
     double_speed: {simulation.wheel_speed: 40000.0}
 cases:
 - study: size

@@ -45,7 +45,7 @@ def test_model_key_ignores_the_case_names_and_the_analysis_blocks(paper_config):
     assert cfg.model_key(paper_config, "shape_1to1_traction") == key
     assert cfg.model_key(paper_config, cfg.get_case(paper_config, "shape_1to1_traction")) == key
     neutral = copy.deepcopy(paper_config)
-    neutral["sensitivity"]["case"] = None
+    neutral["convergence"]["cases"] = []
     neutral["analysis"] = {**neutral["analysis"], "grid_step_mm": 1.0}
     neutral["cases"] = neutral["cases"][:2]
     assert cfg.model_key(neutral, "size_1.00mm_traction") == key

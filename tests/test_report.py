@@ -126,7 +126,7 @@ def test_template_holds_no_result_numbers():
     assert not re.search(r"\d", body), "numbers belong in the data, not in the template"
     fields = set(re.findall(r"\{\{\s*(\w+)\s*\}\}", text))
     assert fields == {"verdict_summary", "claims_table", "thresholds_table", "figures",
-                      "diagnostics_table", "mesh_tables", "provenance", "sensitivity",
+                      "diagnostics_table", "mesh_tables", "provenance", "convergence",
                       "run_times"}
 
 
@@ -166,41 +166,57 @@ def test_run_times_section_lists_every_run_and_the_totals(tmp_path):
     total = sum(100.0 + i for i in range(len(specs)))
     assert f"- {len(specs)} case runs: {total:.0f} s ({total / 60:.1f} min) in all." in text
     assert "Whole build, from its start stamp to this report: 125 s (2.1 min)." in text
-    with_extra = report.run_times_section(runs, {"sensitivity: half_speed": runs[1]})
-    assert "| sensitivity: half_speed | 101 |" in with_extra
-    assert "- 1 sensitivity run: 101 s." in with_extra
+    with_extra = report.run_times_section(runs, {"convergence: half_speed": runs[1]})
+    assert "| convergence: half_speed | 101 |" in with_extra
+    assert "- 1 convergence run: 101 s." in with_extra
     assert f"Sum of every run: {total + 101:.0f} s" in with_extra
 
 
-def test_sensitivity_section_from_the_run_files(tmp_path):
+def test_convergence_section_from_the_run_files(tmp_path):
+    """Changes of the 1-mm peak and the post-fracture mean against the base, the 5 % verdict."""
     base = RunSpec("size", "0.71mm", "traction", Curve(peak=0.10, peak_mm=70.0))
     half = dataclasses.replace(base, curve=Curve(peak=0.11, peak_mm=74.0), wall_time_s=246.0)
-    fine = dataclasses.replace(base, curve=Curve(peak=0.095, peak_mm=70.0, n_fragments=90),
+    fine = dataclasses.replace(base, curve=Curve(peak=0.1002, peak_mm=70.0, n_fragments=90),
                                energy_error=0.152)
     p0 = write_run(base, tmp_path / "base.nc")
     p1 = write_run(half, tmp_path / "half_speed.nc", seed=1)
     p2 = write_run(fine, tmp_path / "fine_rail.nc", seed=2)
-    sens = {"case": base.name, "base": p0, "variants": {
+    conv = {"tolerance": 0.05, "cases": {base.name: {"base": p0, "variants": {
         "half_speed": {"path": p1, "set": {"simulation.wheel_speed": 10000.0}},
-        "fine_rail": {"path": p2, "set": {"rail.fine_size": 0.05}}}}
-    text = report.sensitivity_section(sens)
+        "fine_rail": {"path": p2, "set": {"rail.fine_size": 0.05}}}}}}
+    text = report.convergence_section(conv)
     rows = {line.split("|")[1].strip(): line for line in text.splitlines()
             if line.startswith("| ") and not line.startswith("| run")}
-    s0, s1 = report.run_summary(p0), report.run_summary(p1)
+    s0, s1, s2 = (report.run_summary(p) for p in (p0, p1, p2))
     assert s0["x_at_peak_mm"] == pytest.approx(70.0, abs=0.5)
-    assert s1["peak_mu"] == pytest.approx(0.11, rel=1e-3)
+    assert s1["peak_mu"] == pytest.approx(0.11, rel=0.02)  # averaged over 1 mm
+    assert s1["peak_mu"] <= s1["raw_peak_mu"]
     change = 100 * (s1["peak_mu"] / s0["peak_mu"] - 1)
-    assert f"| {change:+.1f} % |" in rows["half_speed"]
+    assert change > 5.0
+    assert f"| {change:+.1f} % |" in rows["half_speed"] and "| **no** |" in rows["half_speed"]
+    post = 100 * (s2["post_fracture_mean_mu"] / s0["post_fracture_mean_mu"] - 1)
+    assert abs(post) <= 5.0 and f"| {post:+.1f} % |" in rows["fine_rail"]
     assert "`simulation.wheel_speed` = 10000.0" in rows["half_speed"]
     assert "| 100 |" in rows["base"] and "| 90 |" in rows["fine_rail"]
-    assert "| 246 |" in rows["half_speed"]
     assert "| 0.152 |" in rows["fine_rail"]  # its largest balance error, next to its peak
-    assert f"moves by at most {abs(change):.1f} % (`half_speed`)" in text
-    assert "No sensitivity runs" in report.sensitivity_section(None)
+    assert "1 of 2 variants within 5 %" in text and "`half_speed`" in text
+    assert "No convergence runs" in report.convergence_section(None)
     # in the report
     md, _ = _build([s for s in paper_like_specs() if s.study == "size"], tmp_path / "r",
-                   sensitivity=sens)
-    section = md.split("## Sensitivity", 1)[1].split("\n## ", 1)[0]
+                   convergence=conv)
+    section = md.split("## Convergence", 1)[1].split("\n## ", 1)[0]
     assert "half_speed" in section and f"{change:+.1f} %" in section
     times = md.split("## Run times", 1)[1].split("\n## ", 1)[0]
-    assert "| sensitivity: fine_rail |" in times and "- 2 sensitivity runs:" in times
+    assert f"| convergence: {base.name} fine_rail |" in times
+    assert "- 2 convergence runs:" in times
+
+
+def test_windowed_mean_averages_over_the_window():
+    """A mean over +-0.5 mm of each row: a one-row spike of 1 on rows 0.25 mm apart is 1/4 or 1/5."""
+    x = np.arange(0.0, 10.01, 0.25)
+    y = np.zeros_like(x)
+    y[20] = 1.0
+    m = report.windowed_mean(x, y, 1.0)
+    assert m[20] == pytest.approx(0.2)  # rows 4.5, 4.75, 5, 5.25, 5.5
+    assert m[0] == pytest.approx(0.0) and m[-1] == pytest.approx(0.0)
+    assert report.windowed_mean(x, np.ones_like(x), 1.0) == pytest.approx(np.ones_like(x))

@@ -43,7 +43,7 @@ def test_default_target_builds_everything(root, tmp_path):
     jobs = _job_counts(out.stdout)
     # every mesh, the 17 distinct models of the 21 cases run once each (a run file per case
     # from its model's run), the three datasets, every figure, the claims, the two
-    # sensitivity variants of config.yaml and the report
+    # convergence variants of config.yaml (4 cases x 6) and the report
     assert jobs["mesh_case"] == 21 and jobs["mesh_rail"] == 1 and jobs["figure_03"] == 1
     assert jobs["simulate"] == 17 and jobs["case_run"] == 21
     assert jobs["aggregate"] == 3 and jobs["claims"] == 1
@@ -51,46 +51,51 @@ def test_default_target_builds_everything(root, tmp_path):
     for rule in ("figure_01", "figure_02", "figure_04", "figure_10", "figure_12", "report",
                  "build_start"):
         assert jobs[rule] == 1, rule
-    assert jobs["sensitivity_run"] == 2
-    assert "results/sensitivity/half_speed.nc" in out.stdout
-    assert "results/sensitivity/fine_rail.nc" in out.stdout
+    assert jobs["convergence_run"] == 24
+    assert "results/convergence/size_0.71mm_traction/half_speed.nc" in out.stdout
+    assert "results/convergence/size_2.00mm_braking/fine_rail.nc" in out.stdout
     assert "report/reproduction.html" in out.stdout
 
 
 @pytest.mark.slow
-def test_sensitivity_reruns_one_case_with_its_overrides(root, tmp_path):
+def test_convergence_reruns_each_case_with_its_overrides(root, tmp_path):
     _copy_workflow(root, tmp_path)
-    out = _snakemake("-n", "-p", "sensitivity", cwd=tmp_path)
+    out = _snakemake("-n", "-p", "convergence", cwd=tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
+    assert _job_counts(out.stdout)["convergence_run"] == 24
     assert ("run size_0.71mm_traction --set simulation.wheel_speed=10000.0 --no-progress --json "
-            "-o results/sensitivity/half_speed.nc") in out.stdout
-    assert "--set rail.fine_size=0.05" in out.stdout
-    # no variants: nothing to rerun, the report still builds
+            "-o results/convergence/size_0.71mm_traction/half_speed.nc") in out.stdout
+    assert ("run size_2.00mm_braking --set simulation.contact_penalty_scale=2.0 --no-progress "
+            "--json -o results/convergence/size_2.00mm_braking/penalty_double.nc") in out.stdout
+    assert "--set rail.fine_size=0.05" in out.stdout and "--set simulation.safety=0.4" in out.stdout
+    # no cases: nothing to rerun, the report still builds
     cfg = tmp_path / "config" / "config.yaml"
     text = cfg.read_text()
-    start = text.index("sensitivity:")
-    cfg.write_text(text[:start] + "sensitivity: {case: null}\n\n" + text[text.index("cases:"):])
+    start = text.index("convergence:")
+    cfg.write_text(text[:start] + "convergence: {cases: []}\n\n" + text[text.index("cases:\n"):])
     out = _snakemake("-n", cwd=tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert "sensitivity_run" not in _job_counts(out.stdout)
+    assert "convergence_run" not in _job_counts(out.stdout)
 
 
 @pytest.mark.parametrize(
     "block,expect",
     [
-        ("sensitivity: {case: size_9mm_traction, variants: {a: {wheel.travel: 5}}}",
-         "config error: sensitivity.case = 'size_9mm_traction': not a configured case"),
-        ("sensitivity: {case: size_0.71mm_traction, variants: {a: {wheel.nope: 5}}}",
-         "config error: sensitivity.variants.a:"),
-        ("sensitivity: {case: size_0.71mm_traction, variants: {a: {simulation.wheel_speed: -1}}}",
-         "config error: sensitivity.variants.a:"),
+        ("convergence: {cases: [size_9mm_traction], variants: {a: {wheel.travel: 5}}}",
+         "config error: convergence.cases: 'size_9mm_traction' is not a configured case"),
+        ("convergence: {cases: [size_0.71mm_traction], variants: {a: {wheel.nope: 5}}}",
+         "config error: convergence.variants.a:"),
+        ("convergence: {cases: [size_0.71mm_traction], "
+         "variants: {a: {simulation.wheel_speed: -1}}}",
+         "config error: convergence.variants.a:"),
     ],
 )
-def test_bad_sensitivity_block_stops_with_one_line(root, tmp_path, block, expect):
+def test_bad_convergence_block_stops_with_one_line(root, tmp_path, block, expect):
     _copy_workflow(root, tmp_path)
     cfg = tmp_path / "config" / "config.yaml"
     text = cfg.read_text()
-    cfg.write_text(text[:text.index("sensitivity:")] + block + "\n\n" + text[text.index("cases:"):])
+    cfg.write_text(text[:text.index("convergence:")] + block + "\n\n"
+                   + text[text.index("cases:\n"):])
     out = _snakemake("-n", cwd=tmp_path)
     assert out.returncode != 0
     assert expect in out.stdout + out.stderr, out.stdout + out.stderr
@@ -149,9 +154,9 @@ def test_report_dag_covers_every_stage_on_the_quick_config(root, tmp_path):
     out = _snakemake("-n", "report", "--configfile", "config/quick.yaml", cwd=tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
     for rule in ("simulate", "aggregate", "claims", "figure_study", "report", "warm_numba",
-                 "sensitivity_run", "build_start"):
+                 "convergence_run", "build_start"):
         assert rule in out.stdout, rule
-    assert "results/sensitivity/double_speed.nc" in out.stdout
+    assert "results/convergence/size_0.71mm_traction/double_speed.nc" in out.stdout
     assert "half_speed" not in out.stdout and "fine_rail" not in out.stdout
 
 

@@ -1,5 +1,5 @@
 """The quick profile end to end: `snakemake --cores 2 --configfile config/quick.yaml` builds
-every mesh, run, dataset, figure, the claims, the sensitivity variant and the report from a
+every mesh, run, dataset, figure, the claims, the convergence variant and the report from a
 clean copy of the workflow, in a few minutes (config/quick.yaml says what is shortened)."""
 
 import json
@@ -92,9 +92,9 @@ def test_quick_profile_writes_claims_and_report(quick_build):
     assert "of 9 claims," in md and "<table>" in html
     for fig in QUICK_FIGURES:
         assert f"![{fig}](../results/figures/{fig}.png)" in md
-    # the sensitivity variant against the base run, and every run's wall time
-    assert (dest / "results" / "sensitivity" / "double_speed.nc").is_file()
-    section = md.split("## Sensitivity", 1)[1].split("\n## ", 1)[0]
+    # the convergence variant against the base run, and every run's wall time
+    assert (dest / "results" / "convergence" / "size_0.71mm_traction" / "double_speed.nc").is_file()
+    section = md.split("## Convergence", 1)[1].split("\n## ", 1)[0]
     assert "`simulation.wheel_speed` = 40000.0" in section and "| base |" in section
     times = md.split("## Run times", 1)[1].split("\n## ", 1)[0]
     for case in ("size_0.71mm_traction", "size_0.71mm_braking", "number_case1_traction",
@@ -103,7 +103,7 @@ def test_quick_profile_writes_claims_and_report(quick_build):
     # number_case1_traction is the 0.71 mm traction model: run once, its benchmark read
     assert "- 4 case runs (3 distinct models, each run once):" in times
     assert "Wall times of 4 case runs from the workflow's benchmark files" in times
-    assert "| sensitivity: double_speed |" in times
+    assert "| convergence: size_0.71mm_traction double_speed |" in times
     assert "Whole build, from its start stamp to this report:" in times
     assert "n/a" not in times.split("Whole build", 1)[1]
     # the start stamp is temporary: removed once the report has it

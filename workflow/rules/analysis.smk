@@ -254,8 +254,8 @@ rule report:
         datasets=expand("results/datasets/{study}.nc", study=STUDIES),
         claims="results/claims.json",
         runs=runs_of(_CASES),
-        sensitivity_base=lambda wc: sensitivity_base(),
-        sensitivity_runs=lambda wc: sensitivity_runs(),
+        convergence_bases=lambda wc: convergence_bases(),
+        convergence_runs=lambda wc: convergence_runs(),
         build_stamp="results/build_start.json",
         figures=expand("results/figures/{fig}.png", fig=available_figures()),
         mesh_summaries=lambda wc: expand("results/meshes/particles/{particle}.json",
@@ -268,7 +268,7 @@ rule report:
     params:
         figure_names=available_figures(),
         config_hash=CONFIG_HASH,
-        sensitivity=lambda wc: sensitivity_params(),
+        convergence=lambda wc: convergence_params(),
         # read when they exist: the run-time table's wall times (simulate.smk)
         run_benchmarks=lambda wc: {RUN_FILE.format(case=c): SIMULATE_BENCHMARK.format(
             key=MODEL_OF[c]) for c in _CASES},
@@ -277,6 +277,6 @@ rule report:
     log:
         "logs/report.log",
     message:
-        "Writing the reproduction report (claims, figures, sensitivity, run times, diagnostics)"
+        "Writing the reproduction report (claims, figures, convergence, run times, diagnostics)"
     script:
         "../scripts/report.py"

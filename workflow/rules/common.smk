@@ -58,8 +58,8 @@ def drawing(name):
 def all_targets():
     """Targets that need no run: every mesh and Figs. 1-3.
 
-    Rule ``all`` adds the runs, datasets, the run-based figures, the sensitivity runs
-    and the report (``analysis_targets``, ``sensitivity_targets``).
+    Rule ``all`` adds the runs, datasets, the run-based figures, the convergence runs
+    and the report (``analysis_targets``, ``convergence_targets``).
     """
     return [
         figure_files([n for n, f in FIGURES.items() if f.reads in ("config", "meshes")]),

@@ -4,7 +4,7 @@
 from sandrepro.io.provenance import RUN_NEUTRAL_BLOCKS
 
 
-# The analysis and sensitivity blocks stay out of the runs' config (RUN_NEUTRAL_BLOCKS), so
+# The analysis and convergence blocks stay out of the runs' config (RUN_NEUTRAL_BLOCKS), so
 # editing them reruns no simulation; sandrepro.io.provenance derives the checkpoint's and the
 # model key's lists from the same one.
 

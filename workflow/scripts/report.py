@@ -16,17 +16,17 @@ with rule_log(snakemake.log[0]):
     with open(snakemake.input.claims) as f:
         claims = json.load(f)
     figures = dict(zip(snakemake.params.figure_names, snakemake.input.figures))
-    sens = snakemake.params.sensitivity
-    sensitivity = None
-    if sens["variants"]:
-        sensitivity = {
-            "case": sens["case"],
-            "base": snakemake.input.sensitivity_base[0],
-            "variants": {
-                name: {"path": path, "set": sens["variants"][name]}
-                for name, path in zip(sens["variants"], snakemake.input.sensitivity_runs)
-            },
-        }
+    conv = snakemake.params.convergence
+    convergence = None
+    if conv["variants"] and conv["cases"]:
+        runs = iter(snakemake.input.convergence_runs)
+        convergence = {"tolerance": conv["tolerance"], "cases": {}}
+        for case, base in zip(conv["cases"], snakemake.input.convergence_bases):
+            convergence["cases"][case] = {
+                "base": base,
+                "variants": {name: {"path": next(runs), "set": sets}
+                             for name, sets in conv["variants"].items()},
+            }
     build_report(
         datasets,
         claims,
@@ -37,7 +37,7 @@ with rule_log(snakemake.log[0]):
         template=snakemake.input.template,
         config_hash=snakemake.params.config_hash,
         runs=list(snakemake.input.runs),
-        sensitivity=sensitivity,
+        convergence=convergence,
         build_stamp=snakemake.input.build_stamp,
         run_benchmarks=snakemake.params.run_benchmarks,
     )

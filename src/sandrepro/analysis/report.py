@@ -2,7 +2,7 @@
 
 The text frame is ``report/template.md`` with ``{{placeholder}}`` fields; every field is filled
 from data: the claims (:mod:`sandrepro.analysis.claims`), the study datasets (run diagnostics),
-the run files (run times; the sensitivity runs), the mesh summaries
+the run files (run times; the convergence runs), the mesh summaries
 (``results/meshes/**/*.json``) and the figure files (embedded by relative path, captioned from
 :mod:`sandrepro.figures.registry`). No number of ours is typed anywhere. The HTML
 uses the ``markdown`` package when it is installed, else a small converter here (headings,
@@ -23,6 +23,7 @@ import numpy as np
 import xarray as xr
 
 from sandrepro import __version__
+from sandrepro.analysis.claims import BROKEN_FRACTION
 from sandrepro.analysis.claims import thresholds as default_thresholds
 from sandrepro.analysis.claims import verdict_counts
 from sandrepro.figures.registry import FIGURES
@@ -198,7 +199,7 @@ def _fmt_value(v) -> str:
     return str(v)
 
 
-# --- run times and sensitivity (from the run files) ---------------------------------------------
+# --- run times and convergence (from the run files) ---------------------------------------------
 
 #: Run-file attributes of the run-time table (docs/run_output.md): name -> column header.
 RUN_TIME_ATTRIBUTES = {
@@ -302,7 +303,7 @@ def run_times_section(
     """Wall time, steps, time step and element counts of every run, the totals, the build.
 
     ``runs`` are the case run files; ``extra_runs`` ``{label: path}`` further runs of the
-    build (the sensitivity variants), listed after them; ``build_elapsed`` the elapsed time
+    build (the convergence variants), listed after them; ``build_elapsed`` the elapsed time
     of the whole build in s (:func:`build_elapsed_s`); ``run_benchmarks`` ``{run file:
     Snakemake benchmark file}`` of the job that simulated each case's model: a case's wall time
     is its benchmark's where that file exists, else the run file's ``wall_time_s``. Cases of
@@ -325,7 +326,7 @@ def run_times_section(
                      "the workflow's benchmark files (`results/benchmarks/simulate/`: the "
                      "whole job, set-up included), the others from the run file.")
     if n_extra:
-        lines.append(f"- {n_extra} sensitivity run{'s' * (n_extra != 1)}: "
+        lines.append(f"- {n_extra} convergence run{'s' * (n_extra != 1)}: "
                      f"{_duration(total['extra'])}.")
     lines.append(f"- Sum of every run: {_duration(total['cases'] + total['extra'])} "
                  "(one after the other; the workflow runs them in parallel on its cores).")
@@ -333,25 +334,57 @@ def run_times_section(
     return table + "\n\n" + "\n".join(lines)
 
 
-def run_summary(path: str | Path) -> dict:
-    """Peak mu, the wheel displacement of the peak, final fragment count, travel reached,
-    largest |energy balance error| and wall time of one run file (the raw history, not the
-    study grid)."""
+#: Travel (mm) over which mu is averaged before its peak is taken (the raw series is kept).
+PEAK_WINDOW_MM = 1.0
+
+
+def windowed_mean(x: np.ndarray, y: np.ndarray, window_mm: float = PEAK_WINDOW_MM) -> np.ndarray:
+    """``y`` averaged over the rows within ``window_mm / 2`` of each row's ``x`` (mm)."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    out = np.full(y.shape, np.nan)
+    if not ok.any():
+        return out
+    xs, ys = x[ok], y[ok]
+    csum = np.concatenate([[0.0], np.cumsum(ys)])
+    lo = np.searchsorted(xs, xs - 0.5 * window_mm, side="left")
+    hi = np.searchsorted(xs, xs + 0.5 * window_mm, side="right")
+    out[ok] = (csum[hi] - csum[lo]) / (hi - lo)
+    return out
+
+
+def run_summary(path: str | Path, broken_fraction: float = BROKEN_FRACTION) -> dict:
+    """Measures of one run file (the raw history, not the study grid).
+
+    Peak mu and its wheel displacement (mu averaged over ``PEAK_WINDOW_MM`` of travel,
+    :func:`windowed_mean`), the raw peak, the mean mu over the post-fracture stage (the rows
+    from the first with ``fraction_deleted >= broken_fraction`` on; NaN if never reached),
+    final fragment count, travel reached, largest |energy balance error| and wall time.
+    """
     with xr.open_dataset(path) as ds:
         x = np.asarray(ds["wheel_displacement"].values, dtype=float)
         mu = np.asarray(ds["mu"].values, dtype=float)
         nf = np.asarray(ds["n_fragments"].values, dtype=float) if "n_fragments" in ds else None
+        deleted = (np.asarray(ds["fraction_deleted"].values, dtype=float)
+                   if "fraction_deleted" in ds else np.zeros_like(mu))
         err = (np.abs(np.asarray(ds["energy_balance_error"].values, dtype=float))
                if "energy_balance_error" in ds else np.array([np.nan]))
         attrs = dict(ds.attrs)
-    ok = np.isfinite(mu) & np.isfinite(x)
-    i = int(np.argmax(np.where(ok, mu, -np.inf))) if ok.any() else None
+    smooth = windowed_mean(x, mu)
+    ok = np.isfinite(smooth)
+    i = int(np.argmax(np.where(ok, smooth, -np.inf))) if ok.any() else None
     frags = float(nf[np.isfinite(nf)][-1]) if nf is not None and np.isfinite(nf).any() else (
         _attr(attrs, "final_fragments"))
+    broken = np.flatnonzero(deleted >= broken_fraction)
+    post = mu[broken[0]:] if broken.size else np.array([])
+    post = post[np.isfinite(post)]
     return {
         "case": str(attrs.get("case", Path(path).stem)),
-        "peak_mu": float(mu[i]) if i is not None else float("nan"),
+        "peak_mu": float(smooth[i]) if i is not None else float("nan"),
         "x_at_peak_mm": float(x[i]) if i is not None else float("nan"),
+        "raw_peak_mu": float(np.nanmax(mu)) if np.isfinite(mu).any() else float("nan"),
+        "post_fracture_mean_mu": float(post.mean()) if post.size else float("nan"),
         "final_fragments": frags,
         "reached_mm": float(np.nanmax(x)) if np.isfinite(x).any() else float("nan"),
         "max_energy_error": float(np.nanmax(err)) if np.isfinite(err).any() else float("nan"),
@@ -365,40 +398,82 @@ def _settings(overrides: Mapping | None) -> str:
     return ", ".join(f"`{k}` = {v}" for k, v in overrides.items())
 
 
-def sensitivity_section(sensitivity: Mapping | None) -> str:
-    """The base run of the sensitivity case against each variant.
+def _change(value: float, base: float) -> float:
+    """``value / base - 1``; NaN where the base is zero or either is not finite."""
+    if not (np.isfinite(value) and np.isfinite(base)) or base == 0:
+        return float("nan")
+    return value / base - 1.0
 
-    ``sensitivity`` is ``{"case": name, "base": run file, "variants": {name: {"path": run
-    file, "set": {dotted key: value}}}}``; the relative change of the peak is
-    variant / base - 1.
-    """
-    if not sensitivity or not sensitivity.get("variants"):
-        return ("No sensitivity runs in this build (config `sensitivity`: a case and at least "
-                "one variant).")
-    base = run_summary(sensitivity["base"])
-    rows = [("base", _settings(None), _g(base["peak_mu"]), _g(base["x_at_peak_mm"], 4),
-             _g(base["final_fragments"], 4), "", "", _g(base["reached_mm"], 4),
-             _g(base["max_energy_error"]), _g(base["wall_time_s"], 4))]
-    changes = {}
-    for name, v in sensitivity["variants"].items():
+
+def _pct(v: float) -> str:
+    return f"{100 * v:+.1f} %" if np.isfinite(v) else "n/a"
+
+
+#: Measures of the convergence table: summary key -> column name.
+CONVERGENCE_MEASURES = {"peak_mu": "peak mu", "post_fracture_mean_mu": "post-fracture mean mu",
+                        "final_fragments": "fragments"}
+
+
+def convergence_case(base_path, variants: Mapping, tolerance: float) -> dict:
+    """One case of the convergence study: its table rows and the variants outside the
+    tolerance on the peak or the post-fracture mean (``{"rows", "outside", "n"}``)."""
+    base = run_summary(base_path)
+    rows = [("base", _settings(None), _g(base["peak_mu"]), _g(base["post_fracture_mean_mu"]),
+             _g(base["final_fragments"], 4), "", "", "", _g(base["reached_mm"], 4),
+             _g(base["max_energy_error"]), "")]
+    outside = {}
+    for name, v in variants.items():
         r = run_summary(v["path"])
-        rel = (r["peak_mu"] / base["peak_mu"] - 1) if base["peak_mu"] > 0 else float("nan")
-        changes[name] = rel
-        rows.append((name, _settings(v.get("set")), _g(r["peak_mu"]), _g(r["x_at_peak_mm"], 4),
-                     _g(r["final_fragments"], 4),
-                     f"{100 * rel:+.1f} %" if np.isfinite(rel) else "n/a",
-                     _g(r["x_at_peak_mm"] - base["x_at_peak_mm"], 3), _g(r["reached_mm"], 4),
-                     _g(r["max_energy_error"]), _g(r["wall_time_s"], 4)))
-    table = md_table(["run", "settings", "peak mu (-)", "x at peak (mm)", "fragments (end)",
-                      "change of peak", "shift of peak (mm)", "travel reached (mm)",
-                      "max energy error (-)", "wall time (s)"], rows)
-    finite = {k: v for k, v in changes.items() if np.isfinite(v)}
-    head = f"Case `{sensitivity.get('case', base['case'])}`."
-    if finite:
-        worst = max(finite, key=lambda k: abs(finite[k]))
-        head += (f" The peak mu moves by at most {100 * abs(finite[worst]):.1f} % "
-                 f"(`{worst}`).")
-    return head + "\n\n" + table
+        ch = {k: _change(r[k], base[k]) for k in CONVERGENCE_MEASURES}
+        judged = [ch["peak_mu"], ch["post_fracture_mean_mu"]]
+        ok = all(np.isfinite(c) and abs(c) <= tolerance for c in judged)
+        if not ok:
+            outside[name] = ch
+        rows.append((name, _settings(v.get("set")), _g(r["peak_mu"]),
+                     _g(r["post_fracture_mean_mu"]), _g(r["final_fragments"], 4),
+                     _pct(ch["peak_mu"]), _pct(ch["post_fracture_mean_mu"]),
+                     _pct(ch["final_fragments"]), _g(r["reached_mm"], 4),
+                     _g(r["max_energy_error"]), "yes" if ok else "**no**"))
+    return {"rows": rows, "outside": outside, "n": len(variants)}
+
+
+def convergence_section(convergence: Mapping | None) -> str:
+    """Per case, the base run against each variant of the convergence study.
+
+    ``convergence`` is ``{"tolerance": 0.05, "cases": {case: {"base": run file, "variants":
+    {name: {"path": run file, "set": {dotted key: value}}}}}}``. A variant is within the
+    tolerance when its peak mu (1 mm average) and its post-fracture mean mu both differ from
+    the base run's by at most ``tolerance`` (relative); the fragment count is reported.
+    """
+    if not convergence or not convergence.get("cases"):
+        return ("No convergence runs in this build (config `convergence`: cases and at least "
+                "one variant).")
+    tol = float(convergence.get("tolerance", 0.05))
+    header = ["run", "settings", "peak mu (-)", "post-fracture mean mu (-)", "fragments (end)",
+              "change of peak", "change of post-fracture mean", "change of fragments",
+              "travel reached (mm)", "max energy error (-)", f"within {100 * tol:g} %"]
+    parts = []
+    n_all = n_out = 0
+    for case, c in convergence["cases"].items():
+        res = convergence_case(c["base"], c["variants"], tol)
+        n_all += res["n"]
+        n_out += len(res["outside"])
+        line = (f"**`{case}`**: {res['n'] - len(res['outside'])} of {res['n']} variants within "
+                f"{100 * tol:g} % of the base run on both the peak and the post-fracture mean")
+        if res["outside"]:
+            line += " (outside: " + ", ".join(
+                f"`{k}` {_pct(v['peak_mu'])} / {_pct(v['post_fracture_mean_mu'])}"
+                for k, v in res["outside"].items()) + ")"
+        parts.append(line + ".\n\n" + md_table(header, res["rows"]))
+    head = (f"Peak: mu averaged over {PEAK_WINDOW_MM:g} mm of travel; post-fracture stage: from "
+            f"the row where {100 * BROKEN_FRACTION:g} % of the cohesive elements are deleted to "
+            f"the end. {n_all - n_out} of {n_all} variant runs are within {100 * tol:g} % of "
+            "their base run on both measures." + ("" if n_out == 0 else
+                                        " Where one is not, the numerics move the result by "
+                                        "more than the tolerance: a claim resting on a "
+                                        "difference smaller than that spread is within "
+                                        "numerical spread, not a verdict."))
+    return head + "\n\n" + "\n\n".join(parts)
 
 
 def figures_section(figures: Mapping[str, str | Path], report_dir: str | Path) -> str:
@@ -535,7 +610,7 @@ def build_report(
     thresholds: Mapping[str, float] | None = None,
     config_hash: str = "unknown",
     runs: Iterable[str | Path] = (),
-    sensitivity: Mapping | None = None,
+    convergence: Mapping | None = None,
     build_stamp: str | Path | None = None,
     run_benchmarks: Mapping[str, str | Path] | None = None,
 ) -> str:
@@ -562,9 +637,9 @@ def build_report(
     runs : list of path
         The case run files (run-time table: attributes ``wall_time_s``, ``steps``, ``dt_s``,
         element counts).
-    sensitivity : mapping, optional
-        ``{"case": name, "base": run file, "variants": {name: {"path": run file,
-        "set": {key: value}}}}`` (:func:`sensitivity_section`).
+    convergence : mapping, optional
+        ``{"tolerance": t, "cases": {case: {"base": run file, "variants": {name: {"path":
+        run file, "set": {key: value}}}}}}`` (:func:`convergence_section`).
     build_stamp : path, optional
         JSON ``{"started": epoch s}`` written when the build began (elapsed build time).
     run_benchmarks : mapping, optional
@@ -581,11 +656,12 @@ def build_report(
         "diagnostics_table": diagnostics_table(datasets),
         "mesh_tables": mesh_tables(mesh_summaries),
         "provenance": provenance_section(datasets, {"config_hash": config_hash}),
-        "sensitivity": sensitivity_section(sensitivity),
+        "convergence": convergence_section(convergence),
         "run_times": run_times_section(
             runs,
-            {f"sensitivity: {k}": v["path"] for k, v in (sensitivity or {}).get(
-                "variants", {}).items()},
+            {f"convergence: {case} {k}": v["path"]
+             for case, c in (convergence or {}).get("cases", {}).items()
+             for k, v in c["variants"].items()},
             build_elapsed_s(build_stamp), run_benchmarks),
     }
     md = render(text, values)
