@@ -30,6 +30,7 @@ TINY = {
                    "snapshot_interval": 0.5},
     "wheel": {"travel": 2.5},
     "robustness": {"checkpoint_interval_steps": 250},
+    "convergence": {"cases": []},
 }
 
 #: Attributes that may differ between two runs of the same inputs: the wall time, and
