@@ -65,8 +65,9 @@ def test_convergence_reruns_each_case_with_its_overrides(root, tmp_path):
     assert _job_counts(out.stdout)["convergence_run"] == 24
     assert ("run size_0.71mm_traction --set simulation.wheel_speed=10000.0 --no-progress --json "
             "-o results/convergence/size_0.71mm_traction/half_speed.nc") in out.stdout
-    assert ("run size_2.00mm_braking --set simulation.contact_penalty_scale=2.0 --no-progress "
-            "--json -o results/convergence/size_2.00mm_braking/penalty_double.nc") in out.stdout
+    assert ("run size_2.00mm_braking --set simulation.penalty_factor=4.0 --set "
+            "simulation.segment_penalty_factor=2.0 --no-progress --json -o "
+            "results/convergence/size_2.00mm_braking/penalty_double.nc") in out.stdout
     assert "--set rail.fine_size=0.05" in out.stdout and "--set simulation.safety=0.4" in out.stdout
     # no cases: nothing to rerun, the report still builds
     cfg = tmp_path / "config" / "config.yaml"
