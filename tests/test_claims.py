@@ -371,3 +371,19 @@ def test_thresholds_are_arguments(paper_like, paper_runs):
     assert names >= {"NEGLIGIBLE_RATIO", "SHAPE_MAX_MIN_RATIO", "NUMBER_MAX_MIN_RATIO",
                      "CLAIM4_PAPER_RATIO", "CLAIM4_RATIO_FACTOR", "CLAIM9_MIN_DIFFERENCE_MM"}
     assert all(isinstance(getattr(claims, n), (int, float)) for n in names)
+
+
+def test_peaks_are_taken_from_mu_averaged_over_one_mm_of_travel():
+    """On the 0.5 mm grid a one-row spike of 0.3 over a plateau of 0.1 counts as the mean of
+    the three rows within +-0.5 mm (0.1667), not as 0.3; a broad peak keeps its height."""
+    from sandrepro.analysis.claims import PEAK_WINDOW_MM, _peaks
+    assert PEAK_WINDOW_MM == 1.0
+    x = np.arange(0.0, 20.01, 0.5)
+    spike = np.full_like(x, 0.1)
+    spike[20] = 0.3
+    broad = 0.1 + 0.2 * np.exp(-0.5 * ((x - 10.0) / 3.0) ** 2)
+    ds = xr.Dataset({"mu": (("case", "wheel_displacement"), np.vstack([spike, broad]))},
+                    coords={"wheel_displacement": x})
+    peaks = _peaks(ds)
+    assert peaks[0] == pytest.approx((0.1 + 0.3 + 0.1) / 3.0, rel=1e-12)
+    assert peaks[1] == pytest.approx(0.3, rel=0.01)

@@ -255,8 +255,23 @@ def _x(ds: xr.Dataset) -> np.ndarray:
     return np.asarray(ds["wheel_displacement"].values, dtype=float)
 
 
+#: Travel (mm) over which a curve is averaged before its peak is taken (the raw series is kept
+#: in the datasets and plotted): a one-row spike of the contact numerics is not a peak.
+PEAK_WINDOW_MM = 1.0
+
+
+def smoothed(ds: xr.Dataset, var: str = "mu", window_mm: float = PEAK_WINDOW_MM) -> xr.DataArray:
+    """``ds[var]`` averaged over ``window_mm`` of wheel displacement (centred, on the grid)."""
+    x = _x(ds)
+    step = float(np.median(np.diff(x))) if x.size > 1 else window_mm
+    points = max(1, int(round(window_mm / step)) + 1)
+    return ds[var].rolling(wheel_displacement=points, center=True, min_periods=1).mean()
+
+
 def _peaks(ds: xr.Dataset, var: str = "mu") -> np.ndarray:
-    return np.asarray(ds[var].max("wheel_displacement", skipna=True).values, dtype=float)
+    """Peak of each case's ``var`` averaged over ``PEAK_WINDOW_MM`` (:func:`smoothed`)."""
+    return np.asarray(smoothed(ds, var).max("wheel_displacement", skipna=True).values,
+                      dtype=float)
 
 
 def _first_reach(x: np.ndarray, y: np.ndarray, level: float) -> float:

@@ -23,7 +23,7 @@ import numpy as np
 import xarray as xr
 
 from sandrepro import __version__
-from sandrepro.analysis.claims import BROKEN_FRACTION
+from sandrepro.analysis.claims import BROKEN_FRACTION, PEAK_WINDOW_MM
 from sandrepro.analysis.claims import thresholds as default_thresholds
 from sandrepro.analysis.claims import verdict_counts
 from sandrepro.figures.registry import FIGURES
@@ -334,8 +334,6 @@ def run_times_section(
     return table + "\n\n" + "\n".join(lines)
 
 
-#: Travel (mm) over which mu is averaged before its peak is taken (the raw series is kept).
-PEAK_WINDOW_MM = 1.0
 
 
 def windowed_mean(x: np.ndarray, y: np.ndarray, window_mm: float = PEAK_WINDOW_MM) -> np.ndarray:
