@@ -130,7 +130,9 @@ FLIPS = {
     7: ("number", [("number_case3_traction", {"peak": 1.2})]),
     8: ("number", [("number_case1_braking", {"end_level": 0.5})]),
     9: ("size", [(f"size_{lb}_traction", {"ahead_fraction": 0.9})
-                 for lb in ("0.71mm", "1.00mm", "2.00mm")]),
+                 for lb in ("0.71mm", "1.00mm", "2.00mm")]
+        + [(f"size_{lb}_braking", {"ahead_fraction": 0.1})
+           for lb in ("0.71mm", "1.00mm", "2.00mm", "2.80mm")]),
 }
 
 
@@ -282,26 +284,33 @@ def test_fragment_displacement_from_the_snapshots(paper_runs):
     assert np.isnan(claims.fragment_displacement(case.isel(snapshot=[0]))["mean_dx"])
 
 
-def test_claim_9_follows_the_displacement_not_the_share_ahead(paper_like, paper_runs):
+def test_claim_9_follows_the_share_ahead_not_the_displacement(paper_like, paper_runs):
     r = claims.claim_9(paper_like, runs=paper_runs)
     assert r["verdict"] == claims.REPRODUCED
-    assert r["numbers"]["difference_mm"] > claims.CLAIM9_MIN_DIFFERENCE_MM
     assert r["numbers"]["braking_share_ahead_mean"] > 0.5 > r["numbers"][
         "traction_share_ahead_mean"]
+    assert r["numbers"]["difference_mm"] > claims.CLAIM9_MIN_DIFFERENCE_MM
     # braking particles that started just ahead of the end position: still ahead of the
-    # wheel at the end, but they moved less along the rail than the traction fragments
+    # wheel at the end (the paper's picture), though they moved less along the rail than
+    # the traction fragments
     runs = dict(paper_runs)
     for name, path in paper_runs.items():
         if name.endswith("_braking") and "particle_x" in read_case(path):
             runs[name] = _shifted(path, dx_initial=45.0)
     r = claims.claim_9(paper_like, runs=runs)
-    assert r["verdict"] == claims.NOT_REPRODUCED, r["ours"]
+    assert r["verdict"] == claims.REPRODUCED, r["ours"]
     assert r["numbers"]["braking_share_ahead_mean"] > 0.5
     assert r["numbers"]["braking_mean"] < r["numbers"]["traction_mean"]
-    # the margin is an argument
-    diff = claims.claim_9(paper_like, runs=paper_runs)["numbers"]["difference_mm"]
-    assert claims.claim_9(paper_like, runs=paper_runs, min_difference_mm=diff * 1.01)[
-        "verdict"] == claims.NOT_REPRODUCED
+    assert "not more than 0.1" in r["ours"]
+    # the bound is an argument: above the braking share, the braking part fails; below the
+    # traction share, the traction part fails
+    n = claims.claim_9(paper_like, runs=paper_runs)["numbers"]
+    hi = 0.5 * (n["braking_share_ahead_mean"] + 1.0)
+    assert claims.claim_9(paper_like, runs=paper_runs, share_ahead=hi)["verdict"] == claims.PARTLY
+    lo = 0.5 * n["traction_share_ahead_mean"]
+    if n["traction_share_ahead_mean"] > 0:
+        assert claims.claim_9(paper_like, runs=paper_runs, share_ahead=lo)[
+            "verdict"] == claims.PARTLY
 
 
 def test_claim_9_not_evaluated_without_run_files(paper_like, paper_runs):
@@ -364,12 +373,13 @@ def test_thresholds_are_arguments(paper_like, paper_runs):
     r = claims.evaluate_claims(paper_like, options={4: {"min_ratio": 10.0, "paper_ratio": 40}},
                                runs=paper_runs)
     assert r[3]["verdict"] == claims.NOT_REPRODUCED
-    r = claims.evaluate_claims(paper_like, options={9: {"min_difference_mm": 1e3}},
+    r = claims.evaluate_claims(paper_like, options={9: {"share_ahead": 1.01}},
                                runs=paper_runs)
-    assert r[8]["verdict"] == claims.NOT_REPRODUCED
+    assert r[8]["verdict"] == claims.PARTLY  # no braking share reaches 1.01
     names = set(claims.thresholds())
     assert names >= {"NEGLIGIBLE_RATIO", "SHAPE_MAX_MIN_RATIO", "NUMBER_MAX_MIN_RATIO",
-                     "CLAIM4_PAPER_RATIO", "CLAIM4_RATIO_FACTOR", "CLAIM9_MIN_DIFFERENCE_MM"}
+                     "CLAIM4_PAPER_RATIO", "CLAIM4_RATIO_FACTOR", "CLAIM9_MIN_DIFFERENCE_MM",
+                     "CLAIM9_SHARE_AHEAD"}
     assert all(isinstance(getattr(claims, n), (int, float)) for n in names)
 
 

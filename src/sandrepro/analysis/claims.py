@@ -55,12 +55,12 @@ Verdict rules (the constants are named in capitals):
    ``NUMBER_MAX_MIN_RATIO`` (1.2: within 20 %); else not reproduced.
 8. Reproduced if the single particle's end level under braking over the largest end level of
    the multi-particle cases exceeds ``CLAIM8_MIN_RATIO``; else not reproduced.
-9. Reproduced if the mean fragment displacement along the rail (over the fragments of a case,
-   then over the complete cases of an operation whose last snapshot lies within
-   ``SNAPSHOT_END_TOLERANCE_MM`` of the end of travel) is larger under braking than under
-   traction by more than ``CLAIM9_MIN_DIFFERENCE_MM`` (one particle element); else not
-   reproduced. The share of fragments ahead of the wheel contact point at the end is
-   reported alongside (``numbers``), without a threshold.
+9. Two parts, over the complete cases of an operation whose last snapshot lies within
+   ``SNAPSHOT_END_TOLERANCE_MM`` of the end of travel: (a) the mean share of fragments ahead
+   of the wheel's contact point at the end is at most ``CLAIM9_SHARE_AHEAD`` (0.5) under
+   traction; (b) at least that under braking (the paper's Figs. 4 and 12). Both: reproduced;
+   one: partly; none: not reproduced. The mean fragment displacement along the rail is
+   reported alongside, against ``CLAIM9_MIN_DIFFERENCE_MM`` (one particle element).
 """
 
 from __future__ import annotations
@@ -127,9 +127,13 @@ NUMBER_MAX_MIN_RATIO = 1.2
 END_WINDOW_MM = 10.0
 #: Claim 8: the single particle's end level over the largest of the others must exceed this.
 CLAIM8_MIN_RATIO = 1.0
-#: Claim 9: the mean fragment displacement along the rail (mm) under braking must exceed the
-#: one under traction by more than this (one particle element: less is not resolved).
+#: Claim 9: the mean fragment displacement along the rail (mm) under braking against the one
+#: under traction is reported with this resolution (one particle element: less is not resolved).
 CLAIM9_MIN_DIFFERENCE_MM = 0.1
+#: Claim 9: share of the fragments ahead of the wheel's contact point at the end of travel: at
+#: most this under traction (the wheel rolled over them), at least this under braking (pushed
+#: ahead), as the paper's Figs. 4 and 12 show.
+CLAIM9_SHARE_AHEAD = 0.5
 #: Claim 9: the last snapshot must be within this many mm of the end of travel.
 SNAPSHOT_END_TOLERANCE_MM = 10.0
 #: A monotonic trend needs at least this many cases; a comparison at least MIN_COMPARE_CASES.
@@ -766,15 +770,18 @@ def claim_9(
     runs: Mapping[str, RunSource] | Iterable[RunSource] | None = None,
     min_difference_mm: float = CLAIM9_MIN_DIFFERENCE_MM,
     end_tolerance_mm: float = SNAPSHOT_END_TOLERANCE_MM,
+    share_ahead: float = CLAIM9_SHARE_AHEAD,
 ) -> dict:
     """Claim 9: rolling leaves fragments behind, sliding pushes them ahead.
 
     For every complete case of the study datasets whose run file is in ``runs``
     (``{case: path or Dataset}`` or a list of run files) and whose last snapshot is within
-    ``end_tolerance_mm`` of the end of travel: the mean displacement of its fragments along
-    the rail (:func:`fragment_displacement`). Reproduced if the mean over the braking cases
-    exceeds the mean over the traction cases by more than ``min_difference_mm``. The share
-    of fragments ahead of the wheel contact point at the end is reported as well.
+    ``end_tolerance_mm`` of the end of travel: the share of its fragments ahead of the wheel's
+    contact point at the end (:func:`fragment_displacement`). Two parts: (a) the mean share
+    over the traction cases is at most ``share_ahead``; (b) the mean over the braking cases
+    is at least ``share_ahead``. Both: reproduced; one: partly. The mean displacement of the
+    fragments along the rail is reported, with whether braking exceeds traction by more than
+    ``min_difference_mm``.
     """
     sources = _run_map(runs)
     dx: dict[str, dict[str, dict]] = {"traction": {}, "braking": {}}
@@ -811,14 +818,17 @@ def claim_9(
     ahead = {op: float(np.mean([d["fraction_ahead"] for d in v.values()]))
              for op, v in dx.items()}
     diff = mean["braking"] - mean["traction"]
-    ok = diff > min_difference_mm
+    parts = {"traction": ahead["traction"] <= share_ahead,
+             "braking": ahead["braking"] >= share_ahead}
     nt, nb = len(dx["traction"]), len(dx["braking"])
     ours = (
-        f"mean fragment displacement along the rail: braking {_g(mean['braking'])} mm "
-        f"({nb} case{'s' * (nb != 1)}) vs traction {_g(mean['traction'])} mm "
-        f"({nt} case{'s' * (nt != 1)}), difference {_g(diff)} mm (needs > "
-        f"{min_difference_mm:g}); share of fragments ahead of the wheel at the end: braking "
-        f"{_g(ahead['braking'])}, traction {_g(ahead['traction'])}"
+        f"share of fragments ahead of the wheel's contact point at the end: traction "
+        f"{_g(ahead['traction'])} ({nt} case{'s' * (nt != 1)}; needs <= {share_ahead:g}: "
+        f"{_yes(parts['traction'])}), braking {_g(ahead['braking'])} ({nb} "
+        f"case{'s' * (nb != 1)}; needs >= {share_ahead:g}: {_yes(parts['braking'])}); mean "
+        f"fragment displacement along the rail: braking {_g(mean['braking'])} mm vs traction "
+        f"{_g(mean['traction'])} mm, difference {_g(diff)} mm "
+        f"({'more' if diff > min_difference_mm else 'not more'} than {min_difference_mm:g})"
     )
     numbers = {
         "traction_mean_dx_mm": {k: _f(d["mean_dx"]) for k, d in dx["traction"].items()},
@@ -827,13 +837,14 @@ def claim_9(
         "braking_area_mean_dx_mm": {k: _f(d["area_mean_dx"]) for k, d in dx["braking"].items()},
         "traction_mean": _f(mean["traction"]), "braking_mean": _f(mean["braking"]),
         "difference_mm": _f(diff), "min_difference_mm": min_difference_mm,
+        "share_ahead_bound": share_ahead,
         "traction_share_ahead": {k: _f(d["fraction_ahead"]) for k, d in dx["traction"].items()},
         "braking_share_ahead": {k: _f(d["fraction_ahead"]) for k, d in dx["braking"].items()},
         "traction_share_ahead_mean": _f(ahead["traction"]),
         "braking_share_ahead_mean": _f(ahead["braking"]),
         "skipped": skipped,
     }
-    return _result(9, _verdict(ok), ours, numbers)
+    return _result(9, _parts_verdict(parts), ours, numbers)
 
 
 CLAIM_FUNCTIONS = {1: claim_1, 2: claim_2, 3: claim_3, 4: claim_4, 5: claim_5, 6: claim_6,
@@ -880,6 +891,7 @@ def thresholds() -> dict[str, float]:
         "RISE_FRACTION", "PLATEAU_FRACTION", "CLAIM4_PAPER_RATIO", "CLAIM4_RATIO_FACTOR",
         "CLAIM4_MIN_RATIO", "SHAPE_MAX_MIN_RATIO", "ELONGATED_ASPECT", "PEAK_REACH_FRACTION",
         "NUMBER_MAX_MIN_RATIO", "END_WINDOW_MM", "CLAIM8_MIN_RATIO", "CLAIM9_MIN_DIFFERENCE_MM",
+        "CLAIM9_SHARE_AHEAD", "PEAK_WINDOW_MM",
         "SNAPSHOT_END_TOLERANCE_MM", "MIN_TREND_CASES", "MIN_COMPARE_CASES",
     ]
     return {n: globals()[n] for n in names}
