@@ -82,7 +82,7 @@ convergence:                  # cases rerun with numerical choices changed (repo
   variants:                   # name: {config key: value}, as `sandrepro run --set`; null: off
     penalty_half: {simulation.penalty_factor: 1.0, simulation.segment_penalty_factor: 0.5}  # every contact penalty x0.5
     penalty_double: {simulation.penalty_factor: 4.0, simulation.segment_penalty_factor: 2.0} # x2 (the increment follows)
-    half_increment: {simulation.safety: 0.4}                # the time increment x0.5
+    half_increment: {simulation.safety: 0.4, simulation.mass_scaling_dt: 1.0e-8}  # increment x0.5, same masses
     half_speed: {simulation.wheel_speed: 10000.0}           # the wheel speed x0.5
     fine_rail: {rail.fine_size: 0.05}                       # the rail's fine surface at 0.05 mm
     no_damping: {simulation.contact_damping: 0.0}           # contact damping 0 (base: 20 % of critical)
