@@ -42,11 +42,12 @@ def _claim_row(md: str, cid: int) -> str:
 def test_report_numbers_come_from_data(tmp_path):
     specs = paper_like_specs()
     md_a, sets_a = _build(specs, tmp_path / "a")
-    peak_a = float(sets_a["size"].mu.sel(case="size_2.00mm_traction").max())
+    # the claims take the peak of mu averaged over 1 mm (claims.smoothed)
+    peak_a = float(claims.smoothed(sets_a["size"]).sel(case="size_2.00mm_traction").max())
     # a different 2 mm traction peak: the claim 2 row must show the new number
     changed = _change(specs, "size_2.00mm_traction", peak=0.9)
     md_b, sets_b = _build(changed, tmp_path / "b")
-    peak_b = float(sets_b["size"].mu.sel(case="size_2.00mm_traction").max())
+    peak_b = float(claims.smoothed(sets_b["size"]).sel(case="size_2.00mm_traction").max())
     row_a, row_b = _claim_row(md_a, 2), _claim_row(md_b, 2)
     assert f"{peak_a:.3g}" in row_a and f"{peak_b:.3g}" in row_b
     assert f"{peak_a:.3g}" not in row_b
