@@ -213,11 +213,16 @@ def test_convergence_section_from_the_run_files(tmp_path):
 
 
 def test_windowed_mean_averages_over_the_window():
-    """A mean over +-0.5 mm of each row: a one-row spike of 1 on rows 0.25 mm apart is 1/4 or 1/5."""
+    """A mean over +-0.5 mm of each row: a one-row spike of 1 on rows 0.25 mm apart is 1/5
+    (rows exactly half a window away count, also on a grid that binary cannot hold exactly)."""
     x = np.arange(0.0, 10.01, 0.25)
     y = np.zeros_like(x)
     y[20] = 1.0
-    m = report.windowed_mean(x, y, 1.0)
+    m = claims.windowed_mean(x, y, 1.0)
     assert m[20] == pytest.approx(0.2)  # rows 4.5, 4.75, 5, 5.25, 5.5
     assert m[0] == pytest.approx(0.0) and m[-1] == pytest.approx(0.0)
-    assert report.windowed_mean(x, np.ones_like(x), 1.0) == pytest.approx(np.ones_like(x))
+    assert claims.windowed_mean(x, np.ones_like(x), 1.0) == pytest.approx(np.ones_like(x))
+    x = np.round(np.arange(0.0, 2.001, 0.1), 12)  # 0.1 mm rows, window 0.2 mm: three rows
+    y = np.zeros_like(x)
+    y[7] = 1.0
+    assert claims.windowed_mean(x, y, 0.2)[7] == pytest.approx(1.0 / 3.0, rel=1e-12)

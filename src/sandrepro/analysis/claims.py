@@ -264,12 +264,29 @@ def _x(ds: xr.Dataset) -> np.ndarray:
 PEAK_WINDOW_MM = 1.0
 
 
+def windowed_mean(x: np.ndarray, y: np.ndarray, window_mm: float = PEAK_WINDOW_MM) -> np.ndarray:
+    """``y`` averaged over the finite rows within ``window_mm / 2`` of each row's ``x`` (mm);
+    ``x`` ascending. The one smoothing of the claims and the report's run summaries."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    out = np.full(y.shape, np.nan)
+    if not ok.any():
+        return out
+    xs, ys = x[ok], y[ok]
+    half = 0.5 * window_mm * (1.0 + 1e-9)  # a row exactly half a window away counts
+    csum = np.concatenate([[0.0], np.cumsum(ys)])
+    lo = np.searchsorted(xs, xs - half, side="left")
+    hi = np.searchsorted(xs, xs + half, side="right")
+    out[ok] = (csum[hi] - csum[lo]) / (hi - lo)
+    return out
+
+
 def smoothed(ds: xr.Dataset, var: str = "mu", window_mm: float = PEAK_WINDOW_MM) -> xr.DataArray:
-    """``ds[var]`` averaged over ``window_mm`` of wheel displacement (centred, on the grid)."""
-    x = _x(ds)
-    step = float(np.median(np.diff(x))) if x.size > 1 else window_mm
-    points = max(1, int(round(window_mm / step)) + 1)
-    return ds[var].rolling(wheel_displacement=points, center=True, min_periods=1).mean()
+    """``ds[var]`` averaged over ``window_mm`` of wheel displacement (:func:`windowed_mean`)."""
+    return xr.apply_ufunc(lambda y: windowed_mean(_x(ds), y, window_mm), ds[var],
+                          input_core_dims=[["wheel_displacement"]],
+                          output_core_dims=[["wheel_displacement"]], vectorize=True)
 
 
 def _peaks(ds: xr.Dataset, var: str = "mu") -> np.ndarray:

@@ -23,9 +23,8 @@ import numpy as np
 import xarray as xr
 
 from sandrepro import __version__
-from sandrepro.analysis.claims import BROKEN_FRACTION, PEAK_WINDOW_MM
+from sandrepro.analysis.claims import BROKEN_FRACTION, PEAK_WINDOW_MM, verdict_counts, windowed_mean
 from sandrepro.analysis.claims import thresholds as default_thresholds
-from sandrepro.analysis.claims import verdict_counts
 from sandrepro.figures.registry import FIGURES
 from sandrepro.io.atomic import write_text
 from sandrepro.io.provenance import git_commit
@@ -335,23 +334,6 @@ def run_times_section(
 
 
 
-
-def windowed_mean(x: np.ndarray, y: np.ndarray, window_mm: float = PEAK_WINDOW_MM) -> np.ndarray:
-    """``y`` averaged over the rows within ``window_mm / 2`` of each row's ``x`` (mm)."""
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    ok = np.isfinite(x) & np.isfinite(y)
-    out = np.full(y.shape, np.nan)
-    if not ok.any():
-        return out
-    xs, ys = x[ok], y[ok]
-    csum = np.concatenate([[0.0], np.cumsum(ys)])
-    lo = np.searchsorted(xs, xs - 0.5 * window_mm, side="left")
-    hi = np.searchsorted(xs, xs + 0.5 * window_mm, side="right")
-    out[ok] = (csum[hi] - csum[lo]) / (hi - lo)
-    return out
-
-
 def run_summary(path: str | Path, broken_fraction: float = BROKEN_FRACTION) -> dict:
     """Measures of one run file (the raw history, not the study grid).
 
@@ -407,9 +389,8 @@ def _pct(v: float) -> str:
     return f"{100 * v:+.1f} %" if np.isfinite(v) else "n/a"
 
 
-#: Measures of the convergence table: summary key -> column name.
-CONVERGENCE_MEASURES = {"peak_mu": "peak mu", "post_fracture_mean_mu": "post-fracture mean mu",
-                        "final_fragments": "fragments"}
+#: Run-summary keys the convergence table compares with the base run.
+CONVERGENCE_MEASURES = ("peak_mu", "post_fracture_mean_mu", "final_fragments")
 
 
 def convergence_case(base_path, variants: Mapping, tolerance: float) -> dict:
