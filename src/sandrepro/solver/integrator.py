@@ -90,6 +90,7 @@ from sandrepro.solver.state import (
     ACC_TIME,
     ACC_W_EXT,
 )
+from sandrepro.solver.watch import observe
 from sandrepro.solver.wheel_contact import (
     W_S,
     contact_step,
@@ -111,8 +112,9 @@ Cohesive = namedtuple("Cohesive", "conn params chunk_ptr colour_chunk_ptr chunk_
 Planes = namedtuple("Planes", "point normal velocity stiffness node_ptr nodes")
 #: The rigid wheel and the contact of one run: wheel state ``ws`` (float64,
 #: :mod:`~sandrepro.solver.wheel_contact` layout), :data:`WheelParams`,
-#: :data:`ContactData`, and the travel (mm) after which :func:`run_steps` stops.
-WheelStep = namedtuple("WheelStep", "state params contact travel_end")
+#: :data:`ContactData`, the travel (mm) after which :func:`run_steps` stops, and the
+#: failure watch (:data:`sandrepro.solver.watch.Watch`) it updates after every step.
+WheelStep = namedtuple("WheelStep", "state params contact travel_end watch")
 
 #: :func:`run_steps` status: all steps done; the wheel reached ``travel_end``.
 DONE = 0
@@ -377,8 +379,10 @@ def run_steps(n_steps, dt, bulk, bc, coh, pl, st, acc, wheel):
             if status < 0:
                 return k, status
         complete_step(dt, bulk, bc, pl, st, acc)
-        if wheel is not None and wheel.state[W_S] >= wheel.travel_end:
-            return k + 1, TRAVEL_REACHED
+        if wheel is not None:
+            observe(wheel.watch, st, acc, wheel.state, wheel.params.mass, bulk.mass)
+            if wheel.state[W_S] >= wheel.travel_end:
+                return k + 1, TRAVEL_REACHED
     return n_steps, DONE
 
 
@@ -392,6 +396,7 @@ def finish_pending_step(dt, bulk, bc, pl, st, acc, wheel):
     if status < 0:
         return status
     complete_step(dt, bulk, bc, pl, st, acc)
+    observe(wheel.watch, st, acc, wheel.state, wheel.params.mass, bulk.mass)
     return 0
 
 

@@ -43,6 +43,7 @@ from collections import namedtuple
 import numpy as np
 
 from sandrepro import contact as ct
+from sandrepro.solver import watch
 from sandrepro.solver.amplitude import smooth_step
 from sandrepro.solver.integrator import WheelStep
 from sandrepro.solver.model import Model
@@ -201,7 +202,7 @@ def _drag(sv, st, cd, n_steps, t_meas, damping, g: BlockOnRail, load_time, load_
     ws = np.zeros(W_SIZE)
     idle = WheelParams(radius=1.0, mass=1.0, load=0.0, load_ramp_time=0.0, preload_time=-1.0,
                        accel_time=0.0, speed=0.0, slip_factor=0.0, damping=0.0)
-    wheel = WheelStep(ws, idle, cd, np.inf)
+    wheel = WheelStep(ws, idle, cd, np.inf, watch.new(np.ones(sv.model.n_triangles)))
     sums = np.zeros(4)
     max_pen = pen_meas = 0.0
     x_start = None

@@ -16,6 +16,7 @@ from sandrepro.geometry.case_layout import case_particle_mesh, rail_mesh
 from sandrepro.geometry.cohesive_insertion import CohesiveMesh
 from sandrepro.geometry.rail import RailMesh
 from sandrepro.materials.traction_separation import params_array
+from sandrepro.solver import watch as failure_watch
 from sandrepro.solver.model import Model
 from sandrepro.solver.solver import Solver, spring_stable_dt
 from sandrepro.solver.wheel_contact import W_SIZE, W_Y, WheelParams, refresh_surfaces
@@ -54,6 +55,8 @@ class WheelRailSetup:
     added_mass_particle, added_mass_rail : mass added to each body (contact-spring and
         fixed mass scaling), over that body's physical mass (density x area x thickness):
         a fraction, 0 where nothing is added (and for the particle of a run without one).
+    watch : the failure watch the steps update (:data:`sandrepro.solver.watch.Watch`, its
+        limit ``robustness.energy_error_limit``).
     """
 
     config: dict
@@ -70,6 +73,7 @@ class WheelRailSetup:
     dt_contact: float
     added_mass_particle: float
     added_mass_rail: float
+    watch: tuple | None = None
 
 
 def simulation_options(config: dict) -> dict:
@@ -144,6 +148,8 @@ def build(config: dict, case: str | Case | None, operation: str | None = None, *
         pm.triangles + nr if pm is not None else np.zeros((0, 3), np.int64),
         int(coh.shape[0]), _wheel_params(config, sim, operation), cd,
         rail.top_nodes.astype(np.int64), added, dt_contact, added_particle, added_rail,
+        failure_watch.new(failure_watch.orientation(solver.model.nodes, solver.bulk.triangles),
+                          float(config.get("robustness", {}).get("energy_error_limit", np.inf))),
     )
 
 
