@@ -15,14 +15,18 @@ import numpy as np
 from tqdm import tqdm
 
 from sandrepro.io import checkpoint as ckpt
-from sandrepro.io.provenance import run_config_hash
+from sandrepro.io.provenance import run_config_hash, solver_hash
 from sandrepro.io.run_files import HISTORY_UNITS, run_dataset
 from sandrepro.solver import integrator
+from sandrepro.solver import watch as failure_watch
 from sandrepro.solver.history import write_netcdf, write_vtu
 from sandrepro.solver.integrator import WheelStep
 from sandrepro.solver.state import State
 from sandrepro.solver.wheel_contact import W_FY, W_S, W_VY, W_X, W_Y, WheelParams
 from sandrepro.wheel_rail.failure import (
+    EnergyBalanceFailure,
+    InvertedElement,
+    NonFiniteState,
     RunFailure,
     RunInterrupted,
     check_state,
@@ -47,10 +51,12 @@ def advance(setup: WheelRailSetup, st: State, ws: np.ndarray, n_steps: int,
     """Advance up to ``n_steps`` steps of the integrator; returns (steps done, travel reached).
 
     The wheel and contact go with the step (:data:`~sandrepro.solver.integrator.WheelStep`);
-    a pair list grown on the way replaces ``setup.cd``.
+    a pair list grown on the way replaces ``setup.cd``. The failure watch ``setup.watch``
+    (:mod:`sandrepro.solver.watch`) is cleared first and notes every step of the call.
     """
     sv = setup.solver
-    wheel = WheelStep(ws, setup.wp, setup.cd, float(travel_end))
+    failure_watch.reset(setup.watch.values)
+    wheel = WheelStep(ws, setup.wp, setup.cd, float(travel_end), setup.watch)
     done, reached, wheel = integrator.advance(n_steps, sv.dt, sv.bulk, sv.bc, sv.coh, sv.pl,
                                               st.arrays(), st.acc, wheel)
     setup.cd = wheel.contact
@@ -75,24 +81,45 @@ class RunResult:
     checkpoint: str | None = None
 
 
-def settle_preload(setup: WheelRailSetup, st: State, ws: np.ndarray) -> dict:
+def settle_preload(setup: WheelRailSetup, st: State, ws: np.ndarray,
+                   progress: dict | None = None, chunk_steps: int | None = None,
+                   after_chunk=None) -> dict:
     """Run the preload phase; return the settled contact state.
 
     Returns ``F_y`` residual, Hertz-fitted half-width ``a`` (mm) and peak pressure
     ``p0`` (MPa) of the settled wheel-rail contact, and the wheel's sink (mm).
+
+    The preload runs ``wp.preload_time`` (s), extended by its base time while the load has
+    not settled (at most :data:`MAX_PRELOAD_EXTENSIONS` times). ``chunk_steps`` splits it
+    into calls of that many steps (None: one call per period; the state is the same bit for
+    bit), and ``after_chunk(progress)`` is called after each (checkpoints, stop requests).
+    ``progress`` (:func:`preload_progress`, updated in place) is where the preload stands:
+    a checkpoint written during the preload keeps it, and a run resumed from it passes it
+    back to go on from there.
     """
     tol = float(setup.config["simulation"]["preload_tolerance"])
-    base = setup.wp.preload_time
-    n = 0
-    for _ in range(MAX_PRELOAD_EXTENSIONS + 1):
-        todo = int(math.ceil((setup.wp.preload_time - st.time) / setup.solver.dt))
-        advance(setup, st, ws, todo, travel_end=np.inf)
-        n += todo
+    prog = progress if progress is not None else preload_progress(setup)
+    while True:
+        if prog["end_step"] < 0:  # plan the next period from the time reached
+            todo = int(math.ceil((setup.wp.preload_time - st.time) / setup.solver.dt))
+            prog["end_step"] = st.step + todo
+            prog["steps"] += todo
+        while st.step < prog["end_step"]:
+            todo = prog["end_step"] - st.step
+            advance(setup, st, ws, min(todo, chunk_steps) if chunk_steps else todo,
+                    travel_end=np.inf)
+            if after_chunk is not None:
+                after_chunk(prog)
         settled = abs(ws[W_FY] - setup.wp.load) / setup.wp.load < tol
         if settled:
             break
         # not settled yet: hold the load and the damping for another base period
-        setup.wp = setup.wp._replace(preload_time=setup.wp.preload_time + base)
+        setup.wp = setup.wp._replace(preload_time=setup.wp.preload_time + prog["base"])
+        prog["extensions"] += 1
+        prog["end_step"] = -1
+        if prog["extensions"] > MAX_PRELOAD_EXTENSIONS:
+            break
+    n = prog["steps"]
     xs, p = contact_pressure(setup, st, ws)
     a, p0 = fit_hertz_profile(xs, p, float(ws[W_X]))
     loaded = p > 0
@@ -109,6 +136,13 @@ def settle_preload(setup: WheelRailSetup, st: State, ws: np.ndarray) -> dict:
         "wheel_sink_mm": float(setup.wp.radius - ws[W_Y]),
         "wheel_vy_mm_s": float(ws[W_VY]),
     }
+
+
+def preload_progress(setup: WheelRailSetup) -> dict:
+    """Where a preload not yet started stands: ``base`` (s, its first period),
+    ``end_step`` (the step its current period ends at; -1: not planned yet),
+    ``extensions`` and ``steps`` (planned so far)."""
+    return {"base": float(setup.wp.preload_time), "end_step": -1, "extensions": 0, "steps": 0}
 
 
 #: Memory (bytes) that building and writing the run file adds on top of the state:
@@ -303,6 +337,28 @@ def _write_failure_files(setup, st, ws, rows, snaps, info, failure: RunFailure,
         failure.note += f" (history not written: {exc.__class__.__name__}: {exc})"
 
 
+def watched_failure(setup: WheelRailSetup, st: State, ws: np.ndarray) -> RunFailure | None:
+    """The failure the watch (:mod:`sandrepro.solver.watch`) saw in the last chunk, or None.
+
+    The step is the watch's; time and travel are the chunk's end (the replay of
+    :meth:`_Run.fail` finds the exact step and replaces it).
+    """
+    v = setup.watch.values
+    t, s = st.time, float(ws[W_S])
+    if v[failure_watch.NONFINITE_STEP] >= 0:
+        return NonFiniteState(int(v[failure_watch.NONFINITE_STEP]), t, s, "energy sums",
+                              float("nan"), "a step between the history rows")
+    if v[failure_watch.BAD_AREA_STEP] >= 0:
+        return InvertedElement(int(v[failure_watch.BAD_AREA_STEP]), t, s, "signed area (mm^2)",
+                               0.0, f"solver triangle {int(v[failure_watch.BAD_TRIANGLE])}")
+    if v[failure_watch.OVER_LIMIT_STEP] >= 0:
+        return EnergyBalanceFailure(int(v[failure_watch.MAX_ERROR_STEP]), t, s,
+                                    "energy_balance_error", float(v[failure_watch.MAX_ERROR]),
+                                    "a step between the history rows",
+                                    float(v[failure_watch.ERROR_LIMIT]), "energy_error_limit")
+    return None
+
+
 def _replay_to_failure(setup, st, ws, saved, n_steps, travel, limits, orientation):
     """From the state ``saved`` before the chunk, step one by one to the first failure."""
     restore_state(setup, st, ws, saved)
@@ -336,6 +392,7 @@ def _run_info(setup: WheelRailSetup, st: State, preload: dict, wall: float) -> d
         "steps": st.step,
         "wall_time_s": wall,
         "config_hash": run_config_hash(setup.config),
+        "solver_hash": solver_hash(),
         "preload_half_width_mm": preload["half_width_mm"],
         "preload_peak_pressure_MPa": preload["peak_pressure_MPa"],
         "preload_load_residual": preload["load_residual"],
@@ -379,11 +436,11 @@ def run(setup: WheelRailSetup, travel: float | None = None, progress: bool = Tru
         ckpt.remove_stale(r.ck_path)
     if r.ck_path is not None and r.ck_path.exists():
         r.resume()
-    else:
-        r.preload()
+    if r.phase == "preload":
+        r.preload(stop_requested)
+        if r.ck_path is not None:
+            r.save_checkpoint()
     r.last_step, r.last_wall = r.st.step, _time.monotonic()
-    if r.ck_path is not None and r.resumed_from is None:
-        r.save_checkpoint()
     r.roll(progress, stop_requested)
     return r.result(attrs)
 
@@ -422,7 +479,12 @@ class _Run:
         self.snaps: list[dict] = []
         self.next_snap = self.snap_mm
         self.preload_info: dict = {}
+        #: "preload" until the preload is done (a checkpoint may be written in it), then
+        #: "rolling"; ``preload_progress``: where the preload stands (:func:`preload_progress`).
+        self.phase = "preload"
+        self.preload_progress = preload_progress(setup)
         self.last_step, self.last_wall = 0, _time.monotonic()
+        self.steps_per_out = max(1, int(round(self.out_mm / (setup.wp.speed * sv.dt))))
 
     def wall(self) -> float:
         return self.wall_before + _time.perf_counter() - self.t_start
@@ -433,7 +495,8 @@ class _Run:
         hist, keys = _pack_history(self.rows, self.snaps)
         arrays.update(hist)
         header = dict(self.expected, step=st.step, time=st.time, travel_done=float(ws[W_S]),
-                      next_snap=self.next_snap, preload=self.preload_info, **keys,
+                      next_snap=self.next_snap, preload=self.preload_info, phase=self.phase,
+                      preload_progress=self.preload_progress, **keys,
                       numba_threads=numba.get_num_threads(), wall_time_s=self.wall())
         self.last_step, self.last_wall = st.step, _time.monotonic()
         try:
@@ -452,21 +515,50 @@ class _Run:
         self.rows, self.snaps = _unpack_history(arrays, header)
         self.next_snap = float(header["next_snap"])
         self.preload_info = header["preload"]
+        # checkpoints before the preload could be checkpointed are all past it
+        self.phase = header.get("phase", "rolling")
+        if self.phase == "preload":
+            self.preload_progress = dict(header["preload_progress"])
         self.wall_before = float(header["wall_time_s"])
         self.resumed_from = st.step
-        self.say(f"resuming from checkpoint {self.ck_path} at step {st.step} "
-                 f"(travel {ws[W_S]:.4f} of {self.travel:g} mm)")
+        where = ("in the preload" if self.phase == "preload"
+                 else f"travel {ws[W_S]:.4f} of {self.travel:g} mm")
+        self.say(f"resuming from checkpoint {self.ck_path} at step {st.step} ({where})")
         threads = header.get("numba_threads")
         if threads != numba.get_num_threads():
             self.say(f"warning: the checkpoint was written with {threads} numba threads, this "
                      f"run has {numba.get_num_threads()}: the history may differ in the last "
                      "bits from an uninterrupted run")
 
-    def preload(self) -> None:
-        """Record the start, settle the preload, record and check its end."""
+    def due(self) -> bool:
+        """Whether a checkpoint is due: ``robustness.checkpoint_interval_steps`` steps or
+        ``checkpoint_interval_minutes`` since the last one."""
+        return self.ck_path is not None and (
+            (self.limits["checkpoint_interval_steps"]
+             and self.st.step - self.last_step >= self.limits["checkpoint_interval_steps"])
+            or _time.monotonic() - self.last_wall
+            >= 60.0 * float(self.limits["checkpoint_interval_minutes"]))
+
+    def preload(self, stop_requested=None) -> None:
+        """Record the start (unless resumed in the preload), settle the preload with a
+        checkpoint when one is due and a stop when one is requested (every
+        ``steps_per_out`` steps), record and check its end."""
         setup, st, ws = self.setup, self.st, self.ws
-        record(setup, st, ws, self.rows)
-        self.preload_info = settle_preload(setup, st, ws)
+        if not self.rows:
+            record(setup, st, ws, self.rows)
+
+        def after_chunk(progress):
+            if self.due():
+                self.save_checkpoint()
+            if stop_requested is not None and stop_requested():
+                if self.ck_path is not None:
+                    self.save_checkpoint()
+                raise RunInterrupted(st.step, str(self.ck_path) if self.ck_path is not None
+                                     else None)
+
+        self.preload_info = settle_preload(setup, st, ws, self.preload_progress,
+                                           self.steps_per_out, after_chunk)
+        self.phase = "rolling"
         row = record(setup, st, ws, self.rows)
         self.snaps.append(snapshot(setup, st, ws))
         failure = check_state(setup, st, ws, row, self.limits, self.orientation)
@@ -481,7 +573,7 @@ class _Run:
     def roll(self, progress: bool, stop_requested) -> None:
         """Roll or slide to the end of the travel, a history row every output interval."""
         setup, st, ws, travel = self.setup, self.st, self.ws, self.travel
-        steps_per_out = max(1, int(round(self.out_mm / (setup.wp.speed * setup.solver.dt))))
+        steps_per_out = self.steps_per_out
         bar = tqdm(total=travel, unit="mm", desc=self.case_name,
                    initial=min(float(ws[W_S]), travel), disable=not progress,
                    bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} mm [{elapsed}<{remaining}]")
@@ -493,6 +585,8 @@ class _Run:
             row = record(setup, st, ws, self.rows)
             bar.update(min(ws[W_S], travel) - min(s0, travel))
             failure = check_state(setup, st, ws, row, self.limits, self.orientation)
+            if failure is None:  # the rows passed; every step of the chunk?
+                failure = watched_failure(setup, st, ws)
             if failure is not None:
                 bar.close()
                 self.fail(failure, before, steps_per_out)
@@ -501,11 +595,7 @@ class _Run:
                 self.next_snap += self.snap_mm
             if done:
                 break
-            if self.ck_path is not None and (
-                    (self.limits["checkpoint_interval_steps"]
-                     and st.step - self.last_step >= self.limits["checkpoint_interval_steps"])
-                    or _time.monotonic() - self.last_wall
-                    >= 60.0 * float(self.limits["checkpoint_interval_minutes"])):
+            if self.due():
                 self.save_checkpoint()
             if stop_requested is not None and stop_requested():
                 bar.close()
