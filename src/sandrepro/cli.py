@@ -200,22 +200,33 @@ class _StopFlag:
 def cmd_run(args) -> int:
     from sandrepro import wheel_rail
     from sandrepro.io import checkpoint as ckpt
-    from sandrepro.solver.history import write_netcdf
+    from sandrepro.io import lock as output_lock
 
     config = apply_overrides(_load_config(args.config), args.set or [])
     case = get_case(config, args.case)
     out = Path(args.output or f"results/runs/{case.name}.nc")
     _make_parent(out)
     _check_writable(out)
-    ckpt.remove_stale(out)  # what a run killed while writing its output left
     rb = wheel_rail.robustness_options(config)
     ck = None
     if rb["checkpoint"]:
         ck = ckpt.default_path(out, rb["checkpoint_dir"])
         _make_parent(ck)
         _check_writable(ck)
-        if args.fresh:
-            ck.unlink(missing_ok=True)
+    # one writer per output and checkpoint (io.lock): taken before anything is deleted
+    with output_lock.hold(out, *([ck] if ck is not None else []), what="run output"):
+        return _run_locked(args, config, case, out, ck)
+
+
+def _run_locked(args, config, case, out: Path, ck: Path | None) -> int:
+    """``sandrepro run`` once it holds the locks of its output and checkpoint."""
+    from sandrepro import wheel_rail
+    from sandrepro.io import checkpoint as ckpt
+    from sandrepro.solver.history import write_netcdf
+
+    ckpt.remove_stale(out)  # what a run killed while writing its output left
+    if ck is not None and args.fresh:
+        ck.unlink(missing_ok=True)
     mesh = _read_case_mesh(args.mesh) if args.mesh else None
     if mesh is not None:
         _check_case_mesh(case, mesh, args.mesh)
