@@ -73,6 +73,7 @@ rule aggregate:
     output:
         dataset="results/datasets/{study}.nc",
     params:
+        code=script_code("aggregate.py"),
         study=lambda wc: wc.study,
         grid_step_mm=config["analysis"]["grid_step_mm"],
         travel_mm=config["wheel"]["travel"],
@@ -96,6 +97,8 @@ rule claims:
         runs=runs_of(_CASES),
     output:
         claims="results/claims.json",
+    params:
+        code=script_code("evaluate_claims.py"),
     benchmark:
         "results/benchmarks/claims.tsv"
     log:
@@ -113,6 +116,7 @@ rule figure_01:
         png=figure_report("fig01"),
         pdf="results/figures/fig01.pdf",
     params:
+        code=figure_code("fig01"),
         figure="fig01",
         config=lambda wc: {k: config[k] for k in ("wheel", "rail", "particles", "mesh")},
     benchmark:
@@ -130,6 +134,7 @@ rule figure_02:
         png=figure_report("fig02"),
         pdf="results/figures/fig02.pdf",
     params:
+        code=figure_code("fig02"),
         figure="fig02",
         cohesive=lambda wc: config["cohesive"],
     benchmark:
@@ -150,6 +155,7 @@ rule figure_04:
         png=figure_report("fig04"),
         pdf="results/figures/fig04.pdf",
     params:
+        code=figure_code("fig04"),
         figure="fig04",
         wheel_radius=config["wheel"]["radius"],
     benchmark:
@@ -169,6 +175,7 @@ rule figure_study:
         png=figure_report("{fig}"),
         pdf="results/figures/{fig}.pdf",
     params:
+        code=lambda wc: figure_code(wc.fig),
         figure=lambda wc: wc.fig,
     wildcard_constraints:
         fig="|".join(STUDY_FIGURES),
@@ -189,6 +196,7 @@ rule figure_10:
         png=figure_report("fig10"),
         pdf="results/figures/fig10.pdf",
     params:
+        code=figure_code("fig10"),
         figure="fig10",
         wheel_radius=config["wheel"]["radius"],
     benchmark:
@@ -208,6 +216,7 @@ rule figure_12:
         png=figure_report("fig12"),
         pdf="results/figures/fig12.pdf",
     params:
+        code=figure_code("fig12"),
         figure="fig12",
     benchmark:
         "results/benchmarks/figures/fig12.tsv"
@@ -266,6 +275,7 @@ rule report:
         md="report/reproduction.md",
         html="report/reproduction.html",
     params:
+        code=script_code("report.py"),
         figure_names=available_figures(),
         config_hash=CONFIG_HASH,
         convergence=lambda wc: convergence_params(),

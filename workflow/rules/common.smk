@@ -8,6 +8,7 @@ from snakemake.utils import validate
 from sandrepro import config as sandrepro_config
 from sandrepro.figures.registry import CAPTION_DIR, FIGURES, STUDY_FIGURES
 from sandrepro.geometry.case_layout import configured_particles
+from sandrepro.io.provenance import PACKAGE_DIR, code_hash, solver_hash
 
 try:
     sandrepro_config.validate(config)
@@ -22,6 +23,30 @@ PARTICLES = list(configured_particles(config))
 wildcard_constraints:
     case="|".join(map(lambda s: s.replace(".", r"\."), CASES)) or "NONE",
     particle="|".join(map(lambda s: s.replace(".", r"\."), PARTICLES)) or "NONE",
+
+
+#: Hash of the source of every module a run may use (sandrepro.io.provenance.solver_hash):
+#: a param of every rule that runs the solver, so that an edit of the solver's sources reruns
+#: the runs on the next `snakemake` (the params rerun trigger), and only those rules'.
+SOLVER_HASH = solver_hash()
+#: The workflow's scripts.
+SCRIPTS = Path(workflow.current_basedir).parent / "scripts"
+#: The figures' shared matplotlib style.
+FIGURE_STYLE = Path(PACKAGE_DIR) / "figures" / "sandrepro.mplstyle"
+
+
+def script_code(script, *modules, data=()):
+    """Hash of the package code the workflow script ``script`` runs (its imports and
+    ``modules``, followed through the package; sandrepro.io.provenance.code_hash): a param
+    of the rule, so that an edit of that code reruns the rule and what depends on it."""
+    return code_hash(*modules, script=SCRIPTS / script, data=data)
+
+
+def figure_code(name):
+    """Hash of the code that draws figure ``name``: the figure script, the figure's module and
+    what they import, and the style (an edit of one figure module reruns that figure)."""
+    return script_code("figure.py", f"sandrepro.figures.{FIGURES[name].module}",
+                       data=[FIGURE_STYLE])
 
 
 def mesh_params():

@@ -69,6 +69,7 @@ rule convergence_run:
     output:
         run="results/convergence/{case}/{variant}.nc",
     params:
+        solver_hash=SOLVER_HASH,
         sets=lambda wc: " ".join(
             f"--set {_shlex.quote(item)}" for item in _set_items(CONVERGENCE_VARIANTS[wc.variant])
         ),

@@ -8,6 +8,7 @@ rule figure_03:
         png=figure_report("fig03"),
         pdf="results/figures/fig03.pdf",
     params:
+        code=figure_code("fig03"),
         figure="fig03",
         labels=PARTICLES,
         specs=lambda wc: {k: vars(v) for k, v in configured_particles(config).items()},

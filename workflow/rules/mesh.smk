@@ -6,6 +6,7 @@ rule mesh_particle:
         mesh="results/meshes/particles/{particle}.vtu",
         summary="results/meshes/particles/{particle}.json",
     params:
+        code=script_code("mesh_particle.py"),
         mesh=lambda wc: config["mesh"],
         particles=lambda wc: config["particles"],
         spec=lambda wc: vars(configured_particles(config)[wc.particle]),
@@ -25,6 +26,7 @@ rule mesh_case:
         inp="results/meshes/cases/{case}.inp",
         summary="results/meshes/cases/{case}.json",
     params:
+        code=script_code("mesh_case.py"),
         config=lambda wc: {k: config[k] for k in ("mesh", "particles", "cases", "materials", "cohesive")},
     benchmark:
         "results/benchmarks/mesh/case_{case}.tsv"
@@ -41,6 +43,7 @@ rule mesh_rail:
         mesh="results/meshes/rail.vtu",
         summary="results/meshes/rail.json",
     params:
+        code=script_code("mesh_rail.py"),
         rail=lambda wc: config["rail"],
         mesh=lambda wc: config["mesh"],
     benchmark:

@@ -13,6 +13,7 @@ rule effective_config:
     output:
         "results/config.yaml",
     params:
+        code=script_code("write_config.py"),
         config=lambda wc: {k: v for k, v in config.items() if k not in RUN_NEUTRAL_BLOCKS},
     log:
         "logs/simulate/effective_config.log",
@@ -27,6 +28,9 @@ rule warm_numba:
         config="results/config.yaml",
     output:
         touch("results/.numba_warm"),
+    params:
+        # a new solver compiles anew: warm the cache again before the runs use it
+        solver_hash=SOLVER_HASH,
     benchmark:
         "results/benchmarks/simulate/warm_numba.tsv"
     log:
@@ -100,6 +104,7 @@ rule simulate:
         "Running model {wildcards.key} as case {params.case} (wheel over particle, "
         "explicit dynamics; cases {params.cases})"
     params:
+        solver_hash=SOLVER_HASH,
         case=lambda wc: model_run_case(wc.key),
         cases=lambda wc: ", ".join(MODELS[wc.key]),
         failed=lambda wc: f"results/models/{wc.key}.failed.nc",
@@ -123,6 +128,7 @@ rule case_run:
     output:
         run="results/runs/{case}.nc",
     params:
+        code=script_code("case_run.py"),
         model_key=lambda wc: MODEL_OF[wc.case],
         attrs=lambda wc: {"case": wc.case,
                           "study": sandrepro_config.get_case(config, wc.case).study,

@@ -27,8 +27,7 @@ import numpy as np
 
 from sandrepro import __version__
 from sandrepro.io.atomic import atomic_path, stale_temporaries
-from sandrepro.io.provenance import CHECKPOINT_NEUTRAL_BLOCKS, config_hash
-from sandrepro.numba_cache import package_source_hash
+from sandrepro.io.provenance import CHECKPOINT_NEUTRAL_BLOCKS, config_hash, solver_hash
 
 #: Version of the checkpoint layout; a different one is refused.
 FORMAT = 1
@@ -53,8 +52,10 @@ def default_path(output: str | Path, directory: str | Path | None = None) -> Pat
 
 
 def source_hash() -> str:
-    """Short SHA-256 over the source of the whole package (every module may change a run)."""
-    return package_source_hash()[:16]
+    """Short SHA-256 over the source of every module a run may use
+    (:func:`sandrepro.io.provenance.solver_hash`: an edit of a figure or the report leaves a
+    checkpoint valid)."""
+    return solver_hash()
 
 
 def array_hash(*arrays: np.ndarray) -> str:

@@ -4,15 +4,26 @@
 differ from it); :func:`config_hash` is the one hash of a configuration mapping, used by the
 run files (:func:`run_config_hash`), the checkpoints (``sandrepro.io.checkpoint``), the study
 datasets and the report.
+
+The code hashes say which source made a file, so that the workflow reruns what an edit
+changes and nothing else (``params:`` of the rules, which Snakemake's rerun triggers
+follow): :func:`solver_hash` covers every module a run may import (a run file carries it
+as ``solver_hash``, a checkpoint as ``source_hash``); :func:`code_hash` covers the modules
+a workflow script imports, followed through the package's own imports (a figure, the
+report: an edit of a figure module changes that figure's hash only).
 """
 
 from __future__ import annotations
 
+import ast
+import functools
 import hashlib
 import json
 import subprocess
 from collections.abc import Iterable, Mapping
 from pathlib import Path
+
+from sandrepro.numba_cache import PACKAGE_DIR, package_source_files
 
 #: Config blocks only the analysis stage reads (study datasets, figures, report): a run does
 #: not depend on them, so they are left out of a run's config hash (:func:`run_config_hash`).
@@ -66,3 +77,100 @@ def config_hash(config: Mapping, leave_out: Iterable[str] = ()) -> str:
 def run_config_hash(config: Mapping) -> str:
     """Config hash a run file carries: every block but :data:`ANALYSIS_ONLY_BLOCKS`."""
     return config_hash(config, ANALYSIS_ONLY_BLOCKS)
+
+
+#: Parts of the package a run never imports (the analysis stage, the figures, the
+#: verification cases, the benchmarks): left out of :func:`solver_hash`. A test checks that
+#: importing what ``sandrepro run`` needs imports none of them.
+NOT_SOLVER = ("analysis", "figures", "verify", "bench.py")
+#: Length (hex digits) of the code hashes.
+HASH_DIGITS = 16
+
+
+def files_hash(files: Iterable[str | Path]) -> str:
+    """Short SHA-256 over the path (relative to the package) and content of each file."""
+    h = hashlib.sha256()
+    for path in sorted(Path(f).resolve() for f in files):
+        try:
+            rel = path.relative_to(PACKAGE_DIR).as_posix()
+        except ValueError:
+            rel = path.name
+        h.update(rel.encode() + b"\0")
+        h.update(hashlib.sha256(path.read_bytes()).digest())
+    return h.hexdigest()[:HASH_DIGITS]
+
+
+def solver_source_files() -> list[str]:
+    """Every module of the package but :data:`NOT_SOLVER`'s (absolute paths, sorted)."""
+    root = Path(PACKAGE_DIR)
+    return [f for f in package_source_files()
+            if Path(f).relative_to(root).parts[0] not in NOT_SOLVER]
+
+
+@functools.cache
+def solver_hash() -> str:
+    """Hash of the source of every module a run may use (:func:`solver_source_files`).
+
+    Computed once per process: the source does not change under a running process.
+    """
+    return files_hash(solver_source_files())
+
+
+def module_file(name: str) -> Path | None:
+    """The file of package module ``name`` (``sandrepro.x.y``), or None if it is not one."""
+    parts = name.split(".")
+    if parts[0] != "sandrepro":
+        return None
+    base = Path(PACKAGE_DIR).joinpath(*parts[1:])
+    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _imported_modules(path: Path) -> set[str]:
+    """Package modules a file imports anywhere in it (module level or in a function)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+            # ``from sandrepro.x import y``: y may be a module
+            found.update(f"{node.module}.{a.name}" for a in node.names)
+    return {m for m in found if module_file(m) is not None}
+
+
+@functools.cache
+def _closure(name: str) -> frozenset[Path]:
+    todo, seen = [name], set()
+    while todo:
+        mod = todo.pop()
+        parts = mod.split(".")
+        # importing a.b.c runs a/__init__ and a/b/__init__ first
+        for k in range(1, len(parts) + 1):
+            m = ".".join(parts[:k])
+            path = module_file(m)
+            if path is not None and path not in seen:
+                seen.add(path)
+                todo.extend(_imported_modules(path))
+    return frozenset(seen)
+
+
+def module_files(*names: str) -> list[Path]:
+    """The files of package modules ``names`` and of every package module they import,
+    transitively (sorted)."""
+    out: set[Path] = set()
+    for name in names:
+        out |= _closure(name)
+    return sorted(out)
+
+
+def code_hash(*modules: str, script: str | Path | None = None,
+              data: Iterable[str | Path] = ()) -> str:
+    """Hash of the package modules ``modules`` and the ones ``script`` (a workflow script)
+    imports, with everything they import from the package, and of the ``data`` files."""
+    names = list(modules)
+    if script is not None:
+        names += sorted(_imported_modules(Path(script)))
+    return files_hash([*module_files(*names), *data])
