@@ -270,7 +270,12 @@ def _run_locked(args, config, case, out: Path, ck: Path | None) -> int:
     finally:
         for s, h in old.items():
             signal.signal(s, h)
-    write_netcdf(result.dataset, out)
+    try:
+        write_netcdf(result.dataset, out)
+    except OSError as exc:  # a full disk: the old file stays, the checkpoint too
+        stays = (f"; the checkpoint {ck} stays: make room and rerun the same command to resume"
+                 if ck is not None and ck.exists() else "")
+        raise UserError(f"{exc}{stays}") from None
     wheel_rail.finish_checkpoint(result)
     ds = result.dataset
     summary = {

@@ -278,6 +278,8 @@ rule report:
         code=script_code("report.py"),
         figure_names=available_figures(),
         config_hash=CONFIG_HASH,
+        # run files of another solver or config are refused unless allowed (marked then)
+        allow_mixed=config["analysis"].get("allow_mixed", False),
         convergence=lambda wc: convergence_params(),
         # read when they exist: the run-time table's wall times (simulate.smk)
         run_benchmarks=lambda wc: {RUN_FILE.format(case=c): SIMULATE_BENCHMARK.format(

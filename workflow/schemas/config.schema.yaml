@@ -177,6 +177,7 @@ properties:
       left out of a run's config hash (sandrepro.io.provenance.ANALYSIS_ONLY_BLOCKS)
     properties:
       grid_step_mm: {type: number, exclusiveMinimum: 0, default: 0.5, description: "mm, spacing of the common wheel-displacement grid of the study datasets"}
+      allow_mixed: {type: boolean, default: false, description: "let the report combine run files of different solver or config hashes (marked in its claims table); by default it refuses them (the report's --allow-mixed: snakemake --config 'analysis={allow_mixed: true}')"}
 
   cases:
     type: array

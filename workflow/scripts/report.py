@@ -40,5 +40,6 @@ with rule_log(snakemake.log[0]):
         convergence=convergence,
         build_stamp=snakemake.input.build_stamp,
         run_benchmarks=snakemake.params.run_benchmarks,
+        allow_mixed=snakemake.params.allow_mixed,
     )
     print(f"wrote {snakemake.output.md} and {snakemake.output.html}")

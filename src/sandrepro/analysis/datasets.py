@@ -28,7 +28,7 @@ from sandrepro import __version__
 from sandrepro.config import cases, schema_default
 from sandrepro.io.atomic import atomic_path
 from sandrepro.io.provenance import git_commit
-from sandrepro.io.run_files import units_attrs
+from sandrepro.io.run_files import open_run_file, units_attrs
 
 #: Studies of the paper (section 3): particle size, particle shape, particle number.
 STUDIES = ("size", "shape", "number")
@@ -97,9 +97,11 @@ def case_info(config: Mapping) -> dict[str, dict]:
 
 
 def read_case(path: str | Path) -> xr.Dataset:
-    """Load one per-case run file fully into memory (the file is closed on return)."""
-    with xr.open_dataset(path) as ds:
-        return ds.load()
+    """Load one per-case run file fully into memory (the file is closed on return).
+
+    A damaged file raises :class:`sandrepro.io.run_files.RunFileError` naming the case.
+    """
+    return open_run_file(path)
 
 
 def _monotone_indices(x: np.ndarray) -> np.ndarray:

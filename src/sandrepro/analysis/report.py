@@ -25,6 +25,7 @@ import xarray as xr
 from sandrepro import __version__
 from sandrepro.analysis.claims import BROKEN_FRACTION, PEAK_WINDOW_MM, verdict_counts, windowed_mean
 from sandrepro.analysis.claims import thresholds as default_thresholds
+from sandrepro.analysis.consistency import check_runs
 from sandrepro.figures.registry import FIGURES
 from sandrepro.io.atomic import write_text
 from sandrepro.io.provenance import git_commit
@@ -72,11 +73,23 @@ def verdict_summary(claims: list[dict]) -> str:
     return f"**Summary:** of {len(claims)} claims, {parts}."
 
 
-def claims_table(claims: list[dict]) -> str:
-    """Claim, what the paper reports, what we get (with numbers), verdict."""
+def claims_table(claims: list[dict], mixed: Mapping[str, str] | None = None) -> str:
+    """Claim, what the paper reports, what we get (with numbers), verdict.
+
+    ``mixed`` (:func:`sandrepro.analysis.consistency.check_runs`): run files of another
+    solver or config, allowed into the report; a line above the table and a column name
+    them on every claim (each claim may combine any of the runs).
+    """
     rows = [(c["id"], c["claim"], c["paper"], c["ours"], VERDICT_MARK.get(c["verdict"],
              c["verdict"])) for c in claims]
-    return md_table(["#", "claim", "paper", "ours", "verdict"], rows)
+    if not mixed:
+        return md_table(["#", "claim", "paper", "ours", "verdict"], rows)
+    odd = ", ".join(f"{case} ({what})" for case, what in sorted(mixed.items()))
+    note = (f"**Mixed runs** (allowed by `analysis.allow_mixed`): {odd} were computed with "
+            "another solver or config than the other runs.")
+    mark = "mixed: " + ", ".join(sorted(mixed))
+    return note + "\n\n" + md_table(["#", "claim", "paper", "ours", "verdict", "runs"],
+                                     [(*r, mark) for r in rows])
 
 
 def thresholds_table(thresholds: Mapping[str, float]) -> str:
@@ -298,6 +311,7 @@ def run_times_section(
     extra_runs: Mapping[str, str | Path] | None = None,
     build_elapsed: float = float("nan"),
     run_benchmarks: Mapping[str, str | Path] | None = None,
+    allow_mixed: bool = False,
 ) -> str:
     """Wall time, steps, time step and element counts of every run, the totals, the build.
 
@@ -592,6 +606,7 @@ def build_report(
     convergence: Mapping | None = None,
     build_stamp: str | Path | None = None,
     run_benchmarks: Mapping[str, str | Path] | None = None,
+    allow_mixed: bool = False,
 ) -> str:
     """Write the markdown report (and its HTML) and return the markdown text.
 
@@ -624,12 +639,17 @@ def build_report(
     run_benchmarks : mapping, optional
         ``{run file: Snakemake benchmark file of its model's simulate job}``; the run-time
         table takes a case's wall time from it where the file exists (:func:`run_times_section`).
+    allow_mixed : bool
+        Combine ``runs`` of different solver or config hashes, marked in the claims table;
+        by default they are refused (:func:`sandrepro.analysis.consistency.check_runs`:
+        :class:`~sandrepro.analysis.consistency.MixedRuns`, before anything is written).
     """
+    mixed = check_runs(runs, allow_mixed)
     out_md = Path(out_md)
     text = Path(template or DEFAULT_TEMPLATE).read_text(encoding="utf-8")
     values = {
         "verdict_summary": verdict_summary(claims),
-        "claims_table": claims_table(claims),
+        "claims_table": claims_table(claims, mixed),
         "thresholds_table": thresholds_table(thresholds or default_thresholds()),
         "figures": figures_section(figures, out_md.parent),
         "diagnostics_table": diagnostics_table(datasets),

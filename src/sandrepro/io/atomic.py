@@ -18,6 +18,34 @@ import traceback
 from collections.abc import Iterator
 from pathlib import Path
 
+
+class WriteError(OSError):
+    """A file that could not be written (full disk, file size limit, permissions): one line
+    naming the file; the file at that name is as it was before."""
+
+    #: :func:`rule_log` shows it as one line, not a traceback.
+    one_line = True
+
+
+def _write_error(final: Path, exc: BaseException) -> WriteError | None:
+    """The :class:`WriteError` of a failed write, or None for an error of another kind.
+
+    ``OSError`` (``ENOSPC``, ``EFBIG``...) and netCDF4's ``RuntimeError("NetCDF: HDF
+    error")`` (what the HDF5 library gives for a full disk) count as failed writes.
+    """
+    if isinstance(exc, WriteError):
+        return None
+    if isinstance(exc, OSError):
+        reason = exc.strerror or str(exc)
+    elif isinstance(exc, RuntimeError) and str(exc).startswith("NetCDF:"):
+        reason = f"{exc} (netCDF)"
+    else:
+        return None
+    kept = "the previous file stays as it was" if final.exists() else "nothing written"
+    return WriteError(f"cannot write {final}: {reason}: disk full or a file size limit? "
+                      f"({kept})")
+
+
 #: Suffix of the temporary files of :func:`atomic_path`.
 TEMPORARY_SUFFIX = ".tmp"
 #: Permissions of a finished file (``mkstemp`` makes it private; outputs are for reading).
@@ -44,8 +72,9 @@ def atomic_path(path: str | Path, durable: bool = False) -> Iterator[Path]:
 
     The temporary is ``.<name>.<random>.tmp`` in the target's folder (created if need be),
     so the rename stays on one file system. If the block raises, the temporary is deleted
-    and ``path`` is left as it was. ``durable=True`` also flushes the file and, after the
-    rename, its folder to disk (a power cut then keeps the new file).
+    and ``path`` is left as it was; a failed write (full disk, file size limit) is raised as
+    :class:`WriteError`, one line naming ``path``. ``durable=True`` also flushes the file
+    and, after the rename, its folder to disk (a power cut then keeps the new file).
     """
     final = Path(path)
     final.parent.mkdir(parents=True, exist_ok=True)
@@ -59,8 +88,11 @@ def atomic_path(path: str | Path, durable: bool = False) -> Iterator[Path]:
             _fsync(tmp)
         os.chmod(tmp, FILE_MODE)
         os.replace(tmp, final)
-    except BaseException:
+    except BaseException as exc:
         tmp.unlink(missing_ok=True)
+        err = _write_error(final, exc)
+        if err is not None:
+            raise err from exc
         raise
     if durable:
         _fsync(final.parent)
@@ -88,7 +120,11 @@ def write_json(data, path: str | Path) -> Path:
 
 @contextlib.contextmanager
 def rule_log(path: str | Path | None):
-    """Send stdout, stderr and ``logging`` to ``path`` for the duration of a rule."""
+    """Send stdout, stderr and ``logging`` to ``path`` for the duration of a rule.
+
+    An error the user can act on (one with ``one_line = True``: a damaged run file, a full
+    disk) ends the rule with that one line in the log and on stderr instead of a traceback.
+    """
     if not path:
         yield
         return
@@ -101,9 +137,13 @@ def rule_log(path: str | Path | None):
         with contextlib.redirect_stdout(f), contextlib.redirect_stderr(f):
             try:
                 yield
-            except BaseException:
-                traceback.print_exc(file=f)
-                raise
+            except BaseException as exc:
+                if not getattr(exc, "one_line", False):
+                    traceback.print_exc(file=f)
+                    raise
+                print(f"error: {exc}", file=f)
+                # the rule stops with that line on stderr (Snakemake shows it), no traceback
+                raise SystemExit(f"error: {exc}") from None
             finally:
                 logging.getLogger().removeHandler(handler)
 

@@ -64,6 +64,34 @@ HISTORY_UNITS = {
 }
 
 
+class RunFileError(ValueError):
+    """A run file that cannot be read (truncated, damaged): one line naming the case to rerun."""
+
+    #: :func:`sandrepro.io.atomic.rule_log` shows it as one line, not a traceback.
+    one_line = True
+
+
+def open_run_file(path: str | Path) -> xr.Dataset:
+    """Load the run file ``path`` fully into memory (the file is closed on return).
+
+    A file that is not a readable netCDF (truncated by a full disk or a copy cut short,
+    overwritten) raises :class:`RunFileError` naming its case (the ``case`` of
+    ``results/runs/<case>.nc``) and how to write it again.
+    """
+    path = Path(path)
+    try:
+        with xr.open_dataset(path) as ds:
+            return ds.load()
+    except FileNotFoundError:
+        raise
+    except (OSError, RuntimeError, ValueError, KeyError) as exc:
+        reason = " ".join(str(exc).split()) or exc.__class__.__name__
+        raise RunFileError(
+            f"run file {path} is damaged ({reason[:160]}): rerun case {path.stem} (delete the "
+            "file and run snakemake again; if results/models/ holds a damaged copy too, "
+            "delete that one as well)") from None
+
+
 def units_attrs(name: str) -> dict[str, str]:
     """netCDF attributes ``units`` and ``long_name`` of the history ``name``."""
     units, long_name = HISTORY_UNITS[name]
