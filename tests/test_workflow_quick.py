@@ -4,6 +4,7 @@ clean copy of the workflow, in a few minutes (config/quick.yaml says what is sho
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -125,3 +126,40 @@ def test_quick_profile_runs_a_shared_model_once(quick_build):
         assert b.attrs["case"] == "number_case1_traction" and b.attrs["study"] == "number"
         assert a.attrs["model_key"] == b.attrs["model_key"]
         assert b.attrs["model_case"] == "size_0.71mm_traction"
+
+
+def _planned(dest, pkg):
+    """``{rule: jobs}`` a dry run plans with the package copy ``pkg`` imported first."""
+    env = {**os.environ, "PYTHONPATH": str(pkg.parent)}
+    out = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--cores", "2",
+                          "--configfile", "config/quick.yaml"], cwd=dest, capture_output=True,
+                         text=True, timeout=300, env=env)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    if "Job stats:" not in out.stdout:
+        return {}
+    table = out.stdout.split("Job stats:", 1)[1].split("total", 1)[0]
+    return {m.group(1): int(m.group(2))
+            for m in re.finditer(r"^(\w+)\s+(\d+)\s*$", table, flags=re.MULTILINE)}
+
+
+def test_an_edited_solver_reruns_the_runs_and_an_edited_figure_only_the_figure(
+        quick_build, root, tmp_path):
+    """Dry runs of the built quick profile with a copy of the package (so the edit stays
+    in the copy): nothing to do; a solver module edited: every simulation and what follows;
+    a figure module edited: that figure and the report only."""
+    dest, _, _ = quick_build
+    pkg = tmp_path / "pkg" / "sandrepro"
+    shutil.copytree(root / "src" / "sandrepro", pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    assert _planned(dest, pkg) == {}
+    integrator = pkg / "solver" / "integrator.py"
+    original = integrator.read_text()
+    integrator.write_text(original + "\n# an edit of the solver\n")
+    jobs = _planned(dest, pkg)
+    assert jobs["simulate"] == 3 and jobs["convergence_run"] == 1 and jobs["warm_numba"] == 1
+    assert "mesh_case" not in jobs and "mesh_rail" not in jobs
+    integrator.write_text(original)
+    assert _planned(dest, pkg) == {}
+    with open(pkg / "figures" / "fig05_size_traction.py", "a") as f:
+        f.write("\n# an edit of a figure\n")
+    jobs = _planned(dest, pkg)
+    assert jobs == {"figure_study": 1, "report": 1, "build_start": 1, "all": 1}, jobs

@@ -148,12 +148,17 @@ def _make_parent(path: Path) -> None:
 def _read_case_mesh(path: str):
     from sandrepro.io.mesh_files import read_particle_mesh
 
+    return _read_quietly(read_particle_mesh, path)
+
+
+def _read_quietly(read, path: str, *args):
+    """``read(path, *args)`` with meshio's own complaint folded into the one-line error."""
     if not Path(path).is_file():
         raise UserError(f"mesh file {path} not found")
     said = io.StringIO()  # meshio prints its own complaint before it gives up
     try:
         with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
-            return read_particle_mesh(path)
+            return read(path, *args)
     except ValueError as exc:
         text = str(exc)
         detail = " ".join(said.getvalue().split())
@@ -174,12 +179,7 @@ def _check_case_mesh(case, mesh, path: str) -> None:
 def _read_rail_mesh(path: str, depth: float):
     from sandrepro.io.mesh_files import read_rail_mesh
 
-    if not Path(path).is_file():
-        raise UserError(f"mesh file {path} not found")
-    try:
-        return read_rail_mesh(path, depth)
-    except ValueError as exc:
-        raise UserError(str(exc)) from None
+    return _read_quietly(read_rail_mesh, path, depth)
 
 
 class _StopFlag:

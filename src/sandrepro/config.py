@@ -127,6 +127,7 @@ def validate(config: dict) -> dict:
 
     if not isinstance(config, dict):
         raise ConfigError(f"config error: <top level> = {config!r}: must be a mapping")
+    _check_finite(config)
     schema = load_schema()
     error = best_match(jsonschema.Draft202012Validator(schema).iter_errors(config))
     if error is not None:
@@ -135,6 +136,20 @@ def validate(config: dict) -> dict:
     snakemake_validate(filled, str(schema_path()), set_default=True)
     _check_semantics(filled)
     return filled
+
+
+def _check_finite(tree, where: str = "") -> None:
+    """Refuse NaN and infinite numbers anywhere in the config (the schema's bounds let NaN
+    through: every comparison with it is false)."""
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            _check_finite(v, f"{where}.{k}" if where else str(k))
+    elif isinstance(tree, list):
+        for i, v in enumerate(tree):
+            _check_finite(v, f"{where}[{i}]")
+    elif isinstance(tree, float) and not math.isfinite(tree):
+        raise ConfigError(f"config error: {where or '<top level>'} = {tree!r}: must be a "
+                          "finite number")
 
 
 def _parse_value(text: str, key: str):
