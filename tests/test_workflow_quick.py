@@ -148,8 +148,10 @@ def test_an_edited_solver_reruns_the_runs_and_an_edited_figure_only_the_figure(
     in the copy): nothing to do; a solver module edited: every simulation and what follows;
     a figure module edited: that figure and the report only."""
     dest, _, _ = quick_build
-    pkg = tmp_path / "pkg" / "sandrepro"
+    # a source-tree layout: the package finds the config schema at ../../workflow/schemas
+    pkg = tmp_path / "src" / "sandrepro"
     shutil.copytree(root / "src" / "sandrepro", pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(root / "workflow" / "schemas", tmp_path / "workflow" / "schemas")
     assert _planned(dest, pkg) == {}
     integrator = pkg / "solver" / "integrator.py"
     original = integrator.read_text()
