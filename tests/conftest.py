@@ -1,4 +1,5 @@
-"""Shared fixtures: the repository root and the validated paper config."""
+"""Shared fixtures: the repository root, the validated paper config and a folder with the tiny
+run config (robustness_helpers)."""
 
 from pathlib import Path
 
@@ -17,3 +18,14 @@ def paper_config() -> dict:
     from sandrepro import config
 
     return config.load(ROOT / "config" / "config.yaml")
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory, root) -> Path:
+    """A folder of the test module's own with ``tiny.yaml``, the tiny run config
+    (:func:`robustness_helpers.write_tiny_config`)."""
+    from robustness_helpers import write_tiny_config
+
+    where = tmp_path_factory.mktemp("tiny")
+    write_tiny_config(root, where / "tiny.yaml")
+    return where

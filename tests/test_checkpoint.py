@@ -27,13 +27,6 @@ from robustness_helpers import (
 from sandrepro.io import checkpoint as ckpt
 
 
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory, root):
-    where = tmp_path_factory.mktemp("tiny")
-    write_tiny_config(root, where / "tiny.yaml")
-    return where
-
-
 def _start(cmd, cwd, log):
     return subprocess.Popen(cmd, cwd=cwd, stdout=log, stderr=subprocess.STDOUT, env=env())
 

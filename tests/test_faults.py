@@ -13,20 +13,13 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as hs
-from robustness_helpers import CASE, command, differences, env, open_run, run_cli, write_tiny_config
+from robustness_helpers import CASE, command, differences, env, open_run, run_cli
 
 from sandrepro import cli
 from sandrepro import config as cfg
 from sandrepro import wheel_rail as wr
 from sandrepro.io import checkpoint as ckpt
 from sandrepro.io.atomic import stale_temporaries
-
-
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory, root):
-    where = tmp_path_factory.mktemp("faults")
-    write_tiny_config(root, where / "tiny.yaml")
-    return where
 
 
 @pytest.fixture(scope="module")

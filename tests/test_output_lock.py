@@ -6,16 +6,9 @@ import subprocess
 import sys
 
 import pytest
-from robustness_helpers import command, env, run_cli, write_tiny_config
+from robustness_helpers import command, env, run_cli
 
 from sandrepro.io import lock
-
-
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory, root):
-    where = tmp_path_factory.mktemp("lock")
-    write_tiny_config(root, where / "tiny.yaml")
-    return where
 
 
 def _holder(path):

@@ -11,7 +11,7 @@ import re
 import meshio
 import numpy as np
 import pytest
-from robustness_helpers import CASE, command, open_run, run_cli, sandrepro, write_tiny_config
+from robustness_helpers import CASE, command, open_run, run_cli, sandrepro
 
 from sandrepro import wheel_rail as wr
 from sandrepro.geometry.case_layout import case_particle_mesh
@@ -23,13 +23,6 @@ from sandrepro.wheel_rail import run_loop
 AT_STEP = 12_345
 
 STEP_TIME = re.compile(r"at step (\d+) \(t = [0-9.e+-]+ s, travel [0-9.]+ mm\)")
-
-
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory, root):
-    where = tmp_path_factory.mktemp("tiny")
-    write_tiny_config(root, where / "tiny.yaml")
-    return where
 
 
 @pytest.fixture(scope="module")

@@ -37,27 +37,25 @@ def _hashes(pkg):
     return dict(zip(("solver", "fig05", "report", "datasets"), out.stdout.split()))
 
 
+#: An edit of each file, the hash it must change and those it must leave as they were.
+EDITS = (
+    ("solver/integrator.py", "solver", ("fig05", "report", "datasets")),
+    ("figures/fig05_size_traction.py", "fig05", ("solver", "report", "datasets")),
+    ("analysis/report.py", "report", ("solver",)),
+)
+
+
 def test_an_edit_changes_the_hashes_of_what_uses_the_edited_module(root, tmp_path):
     pkg = _package_copy(root, tmp_path)
-    base = _hashes(pkg)
-    assert base["solver"] == provenance.solver_hash()  # relative paths: the copy hashes alike
-    with open(pkg / "solver" / "integrator.py", "a") as f:
-        f.write("\n# an edit of the solver\n")
-    solver_edit = _hashes(pkg)
-    assert solver_edit["solver"] != base["solver"]
-    assert {k: solver_edit[k] for k in ("fig05", "report", "datasets")} == {
-        k: base[k] for k in ("fig05", "report", "datasets")}
-    with open(pkg / "figures" / "fig05_size_traction.py", "a") as f:
-        f.write("\n# an edit of a figure\n")
-    figure_edit = _hashes(pkg)
-    assert figure_edit["fig05"] != solver_edit["fig05"]
-    assert {k: figure_edit[k] for k in ("solver", "report", "datasets")} == {
-        k: solver_edit[k] for k in ("solver", "report", "datasets")}
-    with open(pkg / "analysis" / "report.py", "a") as f:
-        f.write("\n# an edit of the report\n")
-    report_edit = _hashes(pkg)
-    assert report_edit["report"] != figure_edit["report"]
-    assert report_edit["solver"] == figure_edit["solver"]
+    before = _hashes(pkg)
+    assert before["solver"] == provenance.solver_hash()  # relative paths: the copy hashes alike
+    for path, changed, kept in EDITS:
+        with open(pkg / path, "a") as f:
+            f.write(f"\n# an edit of {path}\n")
+        after = _hashes(pkg)
+        assert after[changed] != before[changed], path
+        assert {k: after[k] for k in kept} == {k: before[k] for k in kept}, path
+        before = after
 
 
 def test_a_run_imports_no_module_the_solver_hash_leaves_out():
