@@ -60,6 +60,7 @@ simulation:                   # open choices of the explicit run (docs/wheel_rai
   contact_capture: 0.05       # mm, deepest penetration a node-segment pair is taken at
   contact_pickup_depth: 0.001 # mm, a penetration jump past this is a force-free offset (null: never; docs/contact.md)
   contact_skin: 0.02          # mm, Verlet skin of the contact search
+  subcycling_levels: 0        # rail triangles step every 2^l increments, l <= this (0: off; docs/performance.md)
   output_interval: 0.25       # mm of travel between history rows
   snapshot_interval: 5.0      # mm of travel between snapshots
 

@@ -129,6 +129,16 @@ properties:
         default: 0.001
         description: "mm: a node-to-segment penetration growing by more than this in one step is taken as a force-free offset (a numerical device; null: never)"
       contact_skin: {type: number, exclusiveMinimum: 0, default: 0.02, description: "mm"}
+      subcycling_levels:
+        type: integer
+        minimum: 0
+        maximum: 7
+        default: 0
+        description: >
+          multi-time-step integration of the rail: a rail triangle whose own stable increment
+          (with the safety factor) is at least 2^l dt steps every 2^l increments, l up to this
+          value (0: every triangle every step); triangles with a contact node stay at every
+          step (docs/performance.md)
       output_interval: {type: number, exclusiveMinimum: 0, default: 0.25, description: "mm of travel"}
       snapshot_interval: {type: number, exclusiveMinimum: 0, default: 5.0, description: "mm of travel"}
 

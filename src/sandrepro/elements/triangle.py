@@ -593,6 +593,57 @@ def owned_update_and_forces(x, v, force, inv_mass, dt, triangles, grad, vol, mat
     return energy, power, work
 
 
+@numba.njit(cache=True, parallel=True, fastmath=FASTMATH)
+def kick_drift_levels(x, v, f, inv_mass, dt, node_level, step):
+    """Central-difference update with a cadence per node (multi-time-step integration).
+
+    A node of level ``l`` is kicked at the steps ``step`` that are multiples of
+    ``r = 2^l`` with its own increment: ``v += r dt f / m``; every node drifts every
+    step, ``x += dt v``, so between its kicks a slow node moves on a straight line (the
+    linear interpolation the faster triangles around it see). ``f = 0`` afterwards.
+    numpy equivalent: ``r = 2 ** node_level; on = step % r == 0;
+    v[on] += (r dt)[on, None] * f[on] * inv_mass[on]; x += dt * v; f[:] = 0``.
+    """
+    for i in prange(x.shape[0]):
+        ratio = 1 << node_level[i]
+        if step % ratio == 0:
+            h = ratio * dt
+            v[i, 0] += h * f[i, 0] * inv_mass[i, 0]
+            v[i, 1] += h * f[i, 1] * inv_mass[i, 1]
+        x[i, 0] += dt * v[i, 0]
+        x[i, 1] += dt * v[i, 1]
+        f[i, 0] = 0.0
+        f[i, 1] = 0.0
+
+
+def subcycling_levels(triangles: np.ndarray, dt_e: np.ndarray, dt: float, max_level: int,
+                      n_nodes: int, keep: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Levels of the nodes and of the triangles for multi-time-step integration.
+
+    A node steps at ``2^l dt``, ``l`` the largest level (at most ``max_level``) with
+    ``2^l dt <= dt_e`` for every triangle around it (``dt_e``: each triangle's own stable
+    increment in s, with the safety factor applied by the caller); nodes marked in
+    ``keep`` (bool per node: those that carry contact springs) stay at level 0. A
+    triangle is evaluated at the cadence of its fastest node (the smallest level of its
+    corners), so every node finds all its forces at its own steps. Returns
+    ``(node_level, triangle_level)``, int64.
+    """
+    tri = np.asarray(triangles, np.int64)
+    dt_e = np.asarray(dt_e, dtype=np.float64)
+    own = np.zeros(dt_e.size, np.int64)
+    if max_level > 0 and dt_e.size:
+        own = np.clip(np.floor(np.log2(np.maximum(dt_e / dt, 1.0))), 0,
+                      int(max_level)).astype(np.int64)
+    node = np.full(n_nodes, int(max(max_level, 0)), np.int64)
+    for k in range(3):
+        np.minimum.at(node, tri[:, k], own)
+    node[np.bincount(tri.ravel(), minlength=n_nodes) == 0] = 0
+    if keep is not None:
+        node[np.asarray(keep, bool)] = 0
+    return node, (node[tri].min(axis=1) if tri.size else own)
+
+
 def order_triangles(triangles: np.ndarray, n_nodes: int):
     """Triangle order for the driver: triangles that own their nodes first, then colours.
 

@@ -81,6 +81,7 @@ from sandrepro.solver.amplitude import smooth_step
 from sandrepro.solver.state import (
     ACC_E_COH,
     ACC_E_CONTACT,
+    ACC_E_LEVEL,
     ACC_E_STRAIN,
     ACC_E_VISC,
     ACC_N_DELETED,
@@ -102,7 +103,7 @@ from sandrepro.solver.wheel_contact import (
 Bulk = namedtuple(
     "Bulk",
     "triangles grad vol material_id lame visc colour_ptr shared_ptr n_owned other_nodes "
-    "inv_mass mass",
+    "inv_mass mass node_level slow_ptr level_colour_ptr",
 )
 Boundary = namedtuple(
     "Boundary",
@@ -237,7 +238,40 @@ def evaluate_forces(bulk, coh, pl, st, acc, dt):
                                                 bulk.vol, bulk.material_id, bulk.lame,
                                                 bulk.visc, bulk.colour_ptr, st.f,
                                                 st.visc_state, dt)
-    return cohesive_and_platen_forces(coh, pl, st, acc, e_strain, visc_work)
+    # every subcycled level acts at step 0 of its cycle (the next steps count from here)
+    e_slow, w_slow = slow_forces(bulk, st, acc, dt, 0)
+    return cohesive_and_platen_forces(coh, pl, st, acc, e_strain + e_slow,
+                                      visc_work + w_slow)
+
+
+@numba.njit(cache=True)
+def slow_forces(bulk, st, acc, dt, step):
+    """Forces of the subcycled triangles due at ``step`` (multi-time-step integration).
+
+    The triangles of level ``l`` (``bulk.slow_ptr`` colours
+    ``level_colour_ptr[l]:level_colour_ptr[l+1]``) are evaluated at the steps that are
+    multiples of ``2^l`` with the increment ``2^l dt`` (their viscous work covers it);
+    their strain energy is kept in ``acc[ACC_E_LEVEL + l]`` in between. Returns the strain
+    energy of every level and the viscous work of the ones evaluated (mJ); (0, 0)
+    without subcycling.
+    """
+    if bulk.node_level.shape[0] == 0:
+        return 0.0, 0.0
+    lcp = bulk.level_colour_ptr
+    energy = 0.0
+    work = 0.0
+    for lv in range(1, lcp.shape[0] - 1):
+        a = lcp[lv]
+        b = lcp[lv + 1]
+        if b > a and step % (1 << lv) == 0:
+            e, _, w = bk.internal_forces(st.x, st.v, bulk.triangles, bulk.grad, bulk.vol,
+                                         bulk.material_id, bulk.lame, bulk.visc,
+                                         bulk.slow_ptr[a:b + 1], st.f, st.visc_state,
+                                         (1 << lv) * dt)
+            acc[ACC_E_LEVEL + lv] = e
+            work += w
+        energy += acc[ACC_E_LEVEL + lv]
+    return energy, work
 
 
 @numba.njit(cache=True)
@@ -256,11 +290,15 @@ def update_and_forces(bulk, coh, pl, st, acc, dt):
     e1, _, w1 = bk.owned_update_and_forces(x, v, f, bulk.inv_mass, dt, bulk.triangles,
                                            bulk.grad, bulk.vol, bulk.material_id, bulk.lame,
                                            bulk.visc, bulk.n_owned, st.visc_state)
-    kick_drift_nodes(x, v, f, bulk.inv_mass, dt, bulk.other_nodes)
+    if bulk.node_level.shape[0] == 0:
+        kick_drift_nodes(x, v, f, bulk.inv_mass, dt, bulk.other_nodes)
+    else:
+        bk.kick_drift_levels(x, v, f, bulk.inv_mass, dt, bulk.node_level, int(acc[ACC_STEP]))
     e2, _, w2 = bk.internal_forces(x, v, bulk.triangles, bulk.grad, bulk.vol,
                                    bulk.material_id, bulk.lame, bulk.visc, bulk.shared_ptr,
                                    f, st.visc_state, dt)
-    return cohesive_and_platen_forces(coh, pl, st, acc, e1 + e2, w1 + w2)
+    e3, w3 = slow_forces(bulk, st, acc, dt, int(acc[ACC_STEP]) + 1)
+    return cohesive_and_platen_forces(coh, pl, st, acc, e1 + e2 + e3, w1 + w2 + w3)
 
 
 # ----------------------------------------------------------------------------

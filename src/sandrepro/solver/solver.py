@@ -43,6 +43,7 @@ from sandrepro.solver.state import (
     ACC_E_VISC,
     ACC_SIZE,
     ACC_W_EXT,
+    MAX_LEVELS,
     State,
 )
 
@@ -174,11 +175,23 @@ class Solver:
 
     def __init__(self, model: Model, safety: float = DEFAULT_SAFETY, dt: float | None = None,
                  mass_scaling_dt: float | None = None, allow_unstable: bool = False,
-                 threads: int | None = None, fuse_owned: bool = True):
+                 threads: int | None = None, fuse_owned: bool = True,
+                 node_level: np.ndarray | None = None):
         self.model = model
         self.threads = threads
         self.safety = float(safety)
-        tri_ptr, other_nodes, coh_ptr = self._order_elements()
+        nl = (np.zeros(model.n_nodes, np.int64) if node_level is None
+              else np.asarray(node_level, np.int64).reshape(-1))
+        if nl.size != model.n_nodes or (nl < 0).any() or (nl >= MAX_LEVELS).any():
+            raise ValueError(f"node_level needs one level in 0..{MAX_LEVELS - 1} per node "
+                             f"({model.n_nodes})")
+        if fuse_owned and (nl > 0).any():
+            raise ValueError("subcycled nodes need fuse_owned=False")
+        #: Level of each node (it steps at ``2^l dt``; 0 = every step).
+        self.node_level = nl
+        level = (nl[model.triangles].min(axis=1) if model.n_triangles
+                 else np.zeros(0, np.int64))
+        tri_ptr, other_nodes, coh_ptr, slow_ptr, level_colour_ptr = self._order_elements(level)
         tri = model.triangles[self.tri_order]
         mat_id = model.material_id[self.tri_order]
         grad, area, length = bk.reference_geometry(model.nodes, tri)
@@ -203,7 +216,13 @@ class Solver:
         else:
             owned = (tri_ptr.copy(), 0, np.arange(model.n_nodes, dtype=np.int64))
         self.bulk = Bulk(tri, grad, area * t, mat_id, lame, visc, tri_ptr, *owned, inv_mass,
-                         mass)
+                         mass, nl if (nl > 0).any() else np.zeros(0, np.int64), slow_ptr,
+                         level_colour_ptr)
+        #: Cadence level of each triangle (solver order): the smallest of its nodes'.
+        self.triangle_level = level[self.tri_order]
+        #: Share of the triangle evaluations per step that subcycling leaves (1 without).
+        self.element_update_fraction = (float(np.mean(0.5 ** self.triangle_level))
+                                        if level.size else 1.0)
         self.bc = _boundary(model)
         chunk_ptr, colour_chunk, chunk_set = _chunks(
             coh_ptr, model.cohesive_set[self.coh_order], COHESIVE_CHUNK)
@@ -215,22 +234,36 @@ class Solver:
         self.timing = {"bulk": 0.0, "cohesive": 0.0, "run": 0.0}
 
     # -- preparation -------------------------------------------------------------
-    def _order_elements(self):
+    def _order_elements(self, level: np.ndarray):
         """Triangles owned-first then by colour, cohesive elements by colour (sets contiguous).
 
-        Sets ``tri_order``, ``coh_order`` and ``coh_params``; returns the triangle colour
-        pointer, the nodes of no owned triangle and the cohesive colour pointer.
+        Triangles of ``level`` > 0 (subcycled) come after the others, by level, each level
+        coloured on its own. Sets ``tri_order``, ``coh_order`` and ``coh_params``; returns
+        the triangle colour pointer (level 0), the nodes of no owned triangle, the cohesive
+        colour pointer, and the colour pointer and level of each subcycled colour.
         """
         model = self.model
         n = model.n_nodes
-        self.tri_order, tri_ptr, other_nodes = bk.order_triangles(model.triangles, n)
+        fast = np.flatnonzero(level == 0)
+        order, tri_ptr, other_nodes = bk.order_triangles(model.triangles[fast], n)
+        parts, slow_ptr, level_colour_ptr = [fast[order]], [fast.size], [0, 0]
+        for lv in range(1, MAX_LEVELS):
+            idx = np.flatnonzero(level == lv)
+            if idx.size:
+                o, ptr = bk.greedy_colouring(model.triangles[idx], n)
+                parts.append(idx[o])
+                slow_ptr.extend(slow_ptr[-1] + ptr[1:])
+            level_colour_ptr.append(len(slow_ptr) - 1)
+        self.tri_order = np.concatenate(parts).astype(np.int64)
+        slow_ptr = np.asarray(slow_ptr, np.int64)
+        level_colour_ptr = np.asarray(level_colour_ptr, np.int64)
         self.coh_order, coh_ptr = bk.greedy_colouring(model.cohesive, n)
         for c in range(coh_ptr.size - 1):  # sets contiguous within each colour
             blk = self.coh_order[coh_ptr[c]:coh_ptr[c + 1]]
             self.coh_order[coh_ptr[c]:coh_ptr[c + 1]] = blk[
                 np.argsort(model.cohesive_set[blk], kind="stable")]
         self.coh_params = _params_table(model.cohesive_params)
-        return tri_ptr, other_nodes, coh_ptr
+        return tri_ptr, other_nodes, coh_ptr, slow_ptr, level_colour_ptr
 
     def _masses(self, tri, mat_id, coh, mass_scaling_dt):
         """Lumped masses (t) and element stable increments (s), mass-scaled to a target.
@@ -318,8 +351,9 @@ class Solver:
         st.v[m.fixed] = 0.0
         integrator.initialize(self.bulk, self.bc, self.coh, self.pl, st.arrays(), st.acc,
                               self.dt)
-        # stagger: v^{-1/2} = v^0 - dt/2 a^0 (constrained dofs have 1/m = 0)
-        st.v -= 0.5 * self.dt * st.f * self.inv_mass
+        # stagger: v^{-1/2} = v^0 - dt/2 a^0 (constrained dofs have 1/m = 0; a subcycled
+        # node staggers by half its own increment)
+        st.v -= 0.5 * self.dt * st.f * self.inv_mass * self.kick_factor(0)[:, None]
         pd = self.bc.pres_dofs
         if pd.size:
             t0 = self.bc.ramp_start
@@ -331,9 +365,17 @@ class Solver:
         st.e_total0 = e["kinetic_cd"] + e["strain"] + e["cohesive"] + e["contact"]
         return st
 
+    def kick_factor(self, step: int) -> np.ndarray:
+        """Per node, the multiple of ``dt`` it is kicked with at ``step``: ``2^l`` at the
+        multiples of ``2^l``, else 0 (all ones without subcycling)."""
+        ratio = 2 ** self.node_level
+        return np.where(step % ratio == 0, ratio, 0).astype(np.float64)
+
     def half_step_velocities(self, st: State) -> tuple[np.ndarray, np.ndarray]:
-        """``(v^{n-1/2}, v^{n+1/2})`` at the current step ``n`` (mm/s)."""
-        v_plus = st.v + st.dt * st.f * self.inv_mass
+        """``(v^{n-1/2}, v^{n+1/2})`` at the current step ``n`` (mm/s).
+
+        A subcycled node between its kicks keeps its velocity (both are ``st.v``)."""
+        v_plus = st.v + st.dt * st.f * self.inv_mass * self.kick_factor(st.step)[:, None]
         pd = self.bc.pres_dofs
         if pd.size:
             t0 = self.bc.ramp_start

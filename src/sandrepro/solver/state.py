@@ -21,7 +21,12 @@ ACC_E_CONTACT = 6  # mJ, penalty energy of the platens (last evaluation)
 ACC_N_DELETED = 7  # cohesive elements deleted so far
 ACC_STEP_START = 8  # s, start time of the step in progress (kept while it waits for contact)
 ACC_PLATEN_WORK = 9  # mJ, the platens' first half of the step's trapezoidal work (the same)
-ACC_SIZE = 10
+#: Most subcycling levels (level ``l`` steps every ``2^l`` increments; 0 = every step).
+MAX_LEVELS = 8
+#: mJ, strain energy of each subcycling level at its last evaluation
+#: (``acc[ACC_E_LEVEL + l]``, ``l < MAX_LEVELS``; slot 0 unused).
+ACC_E_LEVEL = 10
+ACC_SIZE = ACC_E_LEVEL + MAX_LEVELS
 
 #: The state arrays as the compiled integrator takes them (numba supports namedtuples).
 Arrays = namedtuple(

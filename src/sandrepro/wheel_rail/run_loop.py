@@ -390,6 +390,8 @@ def _run_info(setup: WheelRailSetup, st: State, preload: dict, wall: float) -> d
         "added_mass_percent": setup.added_mass_percent,
         "added_mass_particle": setup.added_mass_particle,
         "added_mass_rail": setup.added_mass_rail,
+        "subcycling_levels": int(setup.config["simulation"]["subcycling_levels"]),
+        "element_update_fraction": sv.element_update_fraction,
         "steps": st.step,
         "wall_time_s": wall,
         "config_hash": run_config_hash(setup.config),

@@ -135,8 +135,12 @@ def build(config: dict, case: str | Case | None, operation: str | None = None, *
     zeta = float(sim["contact_damping"])
     probe = Solver(model, safety=safety, mass_scaling_dt=target, fuse_owned=False)
     penalty = contact_penalties(probe, float(sim["contact_penalty_scale"]))
+    contact_node = np.zeros(n, bool)
+    contact_node[rail.top_nodes] = True
+    contact_node[nr:] = True
     solver, dt_contact = _solver(model, probe, penalty, float(sim["contact_springs_per_node"]),
-                                 zeta, safety, target)
+                                 zeta, safety, target, int(sim["subcycling_levels"]),
+                                 contact_node)
     m0 = float(base_mass.sum())
     added = 100.0 * (float(solver.mass.sum()) - m0) / m0
     added_rail = added_mass_fraction(solver.mass[:nr], base_mass[:nr])
@@ -196,19 +200,32 @@ def contact_penalties(solver: Solver, scale: float) -> np.ndarray:
 
 
 def _solver(model: Model, probe: Solver, penalty, springs: float, zeta: float, safety: float,
-            target) -> tuple[Solver, float]:
+            target, max_level: int = 0, keep_level0=None) -> tuple[Solver, float]:
     """The solver at the increment the bulk and the contact springs allow, and the latter (s).
 
     Each node may carry ``springs`` contact springs of its penalty at once. A damped
     spring (ratio ``zeta``) is stable for ``dt <= (2 / omega) (sqrt(1 + zeta^2) - zeta)``.
-    The wheel-rail runs keep the unfused update (``fuse_owned=False``).
+    The wheel-rail runs keep the unfused update (``fuse_owned=False``). With
+    ``max_level`` > 0 the nodes step at their own increments
+    (:func:`~sandrepro.elements.triangle.subcycling_levels`, ``safety`` times the stable
+    increment of the triangles around them), except those marked in ``keep_level0``
+    (the contact nodes: the rail's top and the particles').
     """
     sel = np.flatnonzero(penalty > 0)
     dt_contact = (float(np.min(spring_stable_dt(probe.mass[sel], springs * penalty[sel])))
                   if sel.size else np.inf)
     dt_contact *= math.sqrt(1.0 + zeta * zeta) - zeta
     dt = safety / math.sqrt(probe.dt_stable ** -2 + dt_contact ** -2)
-    solver = Solver(model, safety=safety, dt=dt, mass_scaling_dt=target, fuse_owned=False)
+    level = None
+    if max_level > 0:
+        dt_e = np.empty(model.n_triangles)
+        dt_e[probe.tri_order] = bk.stable_increments(
+            probe.length, model.material_id[probe.tri_order], model.materials, probe.density,
+            float(model.bulk_viscosity[0]))
+        level, _ = bk.subcycling_levels(model.triangles, safety * dt_e, dt, max_level,
+                                        model.n_nodes, keep_level0)
+    solver = Solver(model, safety=safety, dt=dt, mass_scaling_dt=target, fuse_owned=False,
+                    node_level=level)
     return solver, dt_contact
 
 
