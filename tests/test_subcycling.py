@@ -160,3 +160,10 @@ def test_subcycled_rail_preload_is_the_single_rate_one(levels):
     for key in ("F_y", "half_width_mm", "peak_pressure_MPa", "wheel_sink_mm"):
         assert p1[key] == pytest.approx(p0[key], rel=1e-3), key
     assert e1["energy_balance_error"] < 1e-4  # 2e-6 measured, as single-rate
+
+
+def test_a_level_past_the_own_stable_increment_blows_up():
+    """The level rule matters: half the disc at 8x a quarter of the safe increment (twice
+    its own) does not stay bounded."""
+    _, st, h = _vibration(3, steps=2000)
+    assert not np.isfinite(h["balance_error"][-1]) or h["balance_error"].max() > 1.0

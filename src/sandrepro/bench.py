@@ -404,6 +404,10 @@ def _case_rates(setup, st, n_pre: int, t_pre: float, t_roll: float, contact_pre:
         "steps_per_s": st.step / total_wall,
         "rolling_steps_per_s": roll_rate,
         "element_updates_per_s": n_el * st.step / total_wall,
+        "subcycling_levels": int(setup.config["simulation"]["subcycling_levels"]),
+        "element_update_fraction": sv.element_update_fraction,
+        "element_evaluations_per_s": (sv.element_update_fraction * sv.model.n_triangles
+                                      + sv.model.n_cohesive) * st.step / total_wall,
         "contact_share": (contact_pre + contact_roll) / total_wall,
         "contact_share_preload": contact_pre / t_pre,
         "contact_share_rolling": contact_roll / t_roll,
@@ -427,8 +431,13 @@ def _print_case(out: dict) -> None:
           f"rolling: {out['rolling_steps']} steps in {out['rolling_wall_s']:.2f} s "
           f"({out['rolling_steps_per_s']:.0f} steps/s); {out['deleted_cohesive']} of "
           f"{out['n_cohesive']} cohesive deleted{first}")
+    sub = ""
+    if out["subcycling_levels"]:
+        sub = (f" (subcycling up to level {out['subcycling_levels']}: "
+               f"{100 * out['element_update_fraction']:.0f} % of the triangles evaluated per "
+               f"step, {out['element_evaluations_per_s'] / 1e6:.1f} M evaluations/s)")
     print(f"  {out['steps_per_s']:.0f} steps/s, "
-          f"{out['element_updates_per_s'] / 1e6:.1f} M element-updates/s, contact "
+          f"{out['element_updates_per_s'] / 1e6:.1f} M element-updates/s{sub}, contact "
           f"{100 * out['contact_share']:.1f} % of the wall time (preload "
           f"{100 * out['contact_share_preload']:.1f} %, rolling "
           f"{100 * out['contact_share_rolling']:.1f} %)")

@@ -36,6 +36,7 @@ META_N_BUILDS = 3  # builds so far
 META_N_CELLS = 4  # cells of the last grid
 META_N_ACTIVE_SEG = 5  # active segments listed in seg_list
 META_FRESH = 6  # 1: the next force call is the first since faces appeared (seg_fresh)
+META_N_BUSY = 7  # slaves listed in busy_slaves (with pairs or a contact state to release)
 META_SIZE = 8
 # Layout of the float64 ``fmeta`` array (the build writes the first two, the node-to-segment
 # force call the others).
@@ -425,7 +426,7 @@ def build_pairs(x, cd):
         the active segments, in cell order), ``pair_ptr`` and ``pair_seg`` (CSR: slave
         ``k`` owns ``pair_seg[pair_ptr[k]:pair_ptr[k+1]]``), ``x_ref`` (the slave positions,
         for :func:`needs_rebuild`), the ``META_*`` counters and ``FMETA_CELL``,
-        ``FMETA_RADIUS``.
+        ``FMETA_RADIUS``, and ``busy_slaves`` (:func:`list_busy_slaves`).
 
     Returns
     -------
@@ -454,6 +455,7 @@ def build_pairs(x, cd):
     fmeta[FMETA_RADIUS] = radius
     cd.pair_ptr[0] = 0
     if n_slaves == 0:
+        meta[META_N_BUSY] = 0
         meta[META_N_PAIRS] = 0
         meta[META_N_TESTS] = 0
         meta[META_N_CELLS] = 0
@@ -477,7 +479,33 @@ def build_pairs(x, cd):
     fmeta[FMETA_CELL] = grid[2]
     if n_pairs > cd.pair_seg.shape[0]:
         return -n_pairs
+    list_busy_slaves(cd)
     return n_pairs
+
+
+@numba.njit(cache=True)
+def list_busy_slaves(cd):
+    """List in ``cd.busy_slaves`` the slaves the force calls until the next build visit.
+
+    Those with a pair, and those whose contact state is not the released one
+    (:func:`sandrepro.contact.node_to_segment.release_slave`: no stick, no penalty energy, ``k_scale`` 1, ``last_pen`` -1,
+    no offset). Any other slave has no master to find before the next build and nothing
+    to release, so skipping it changes nothing, not even the order of the sums. Returns
+    their number (also in ``meta[META_N_BUSY]``).
+    """
+    pair_ptr, slave_nodes, busy = cd.pair_ptr, cd.slave_nodes, cd.busy_slaves
+    slip, kt_used, k_scale = cd.slip_seg, cd.kt_used, cd.k_scale
+    last_pen, pen_off, e_pen_last = cd.last_pen, cd.pen_off, cd.e_pen_last
+    nb = 0
+    for k in range(cd.meta[META_N_SLAVES]):
+        i = slave_nodes[k]
+        if (pair_ptr[k + 1] > pair_ptr[k] or e_pen_last[i] != 0.0 or slip[i, 0] != 0.0
+                or slip[i, 1] != 0.0 or kt_used[i] != 0.0 or k_scale[i] != 1.0
+                or last_pen[i] != -1.0 or pen_off[i] != 0.0):
+            busy[nb] = k
+            nb += 1
+    cd.meta[META_N_BUSY] = nb
+    return nb
 
 
 @numba.njit(cache=True)
@@ -529,6 +557,7 @@ def pair_work_arrays(
         seg_geom=np.zeros((max(n_segments, 1), 7), np.float64),
         node_normal=np.zeros((n_nodes, 2), np.float64),
         slave_nodes=np.zeros(n_nodes, np.int64),
+        busy_slaves=np.zeros(n_nodes, np.int64),
         pair_ptr=np.zeros(n_nodes + 1, np.int64),
         pair_seg=np.zeros(max(16, pairs_per_node * n_nodes), np.int64),
         x_ref=np.zeros((n_nodes, 2), np.float64),

@@ -82,6 +82,7 @@ from sandrepro.contact.broad_phase import (
     META_FRESH,
     META_N_ACTIVE_SEG,
     META_N_BUILDS,
+    META_N_BUSY,
     META_N_SLAVES,
     build_pairs,
     needs_rebuild,
@@ -437,7 +438,9 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
     d_fric = 0.0
     # penetration, overlap beyond the zero, force-free zero: across classes, within one
     deepest = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    for k in range(n_slaves):
+    busy = cd.busy_slaves
+    for q in range(cd.meta[META_N_BUSY]):
+        k = busy[q]
         i = slave_nodes[k]
         px = x[i, 0]
         py = x[i, 1]

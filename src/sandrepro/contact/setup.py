@@ -42,7 +42,8 @@ from sandrepro.contact.surfaces import Segments
 #:
 #: Pair list (:mod:`sandrepro.contact.broad_phase`): ``node_mark``, ``cell_start``,
 #: ``cell_fill``, ``cell_items``, ``seg_list``, ``seg_geom``, ``node_normal``,
-#: ``slave_nodes``, ``pair_ptr``, ``pair_seg``, ``x_ref``, ``meta``, ``fmeta``.
+#: ``slave_nodes``, ``busy_slaves`` (the slaves the force call visits, listed after each
+#: build), ``pair_ptr``, ``pair_seg``, ``x_ref``, ``meta``, ``fmeta``.
 ContactData = namedtuple(
     "ContactData",
     "wheel_nodes coef_node k_node kt_node mu_node slip_wheel "
@@ -51,7 +52,7 @@ ContactData = namedtuple(
     "contact_on mu_matrix k_class node_group glue coh_alive "
     "capture ext_tol skin cell_size contact_damping pickup_depth "
     "node_mark cell_start cell_fill cell_items seg_list seg_geom node_normal slave_nodes "
-    "pair_ptr pair_seg x_ref meta fmeta",
+    "busy_slaves pair_ptr pair_seg x_ref meta fmeta",
 )
 
 
