@@ -445,9 +445,61 @@ def kick_drift_triangle(x, v, force, inv_mass, dt, i, j, k):
     return x1, y1, x2, y2, x3, y3, vx1, vy1, vx2, vy2, vx3, vy3
 
 
-@numba.njit(cache=True, parallel=True, fastmath=FASTMATH)
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def scatter_triangle(x, v, triangles, grad, vol, material_id, lame_table, visc, force,
+                     visc_state, dt, e):
+    """Forces of triangle ``e`` subtracted from ``force``; its state stored.
+
+    Returns its strain energy (mJ), viscous power (mJ/s) and viscous work of the step
+    (mJ), for :func:`internal_forces`.
+    """
+    i = triangles[e, 0]
+    j = triangles[e, 1]
+    k = triangles[e, 2]
+    mat = material_id[e]
+    r = triangle_force(x[i, 0], x[i, 1], x[j, 0], x[j, 1], x[k, 0], x[k, 1],
+                       v[i, 0], v[i, 1], v[j, 0], v[j, 1], v[k, 0], v[k, 1],
+                       grad[e, 0], grad[e, 1], grad[e, 2], grad[e, 3],
+                       grad[e, 4], grad[e, 5], vol[e],
+                       lame_table[mat, 0], lame_table[mat, 1], visc[e, 0], visc[e, 1])
+    work = viscous_step_work(visc_state, e, r[8], r[9], r[10], dt)
+    force[i, 0] -= r[0]
+    force[i, 1] -= r[1]
+    force[j, 0] -= r[2]
+    force[j, 1] -= r[3]
+    force[k, 0] -= r[4]
+    force[k, 1] -= r[5]
+    return r[6], r[7], work
+
+
+@numba.njit(cache=True)
+def internal_forces_serial(x, v, triangles, grad, vol, material_id, lame_table, visc,
+                           colour_ptr, force, visc_state, dt):
+    """:func:`internal_forces` in plain loops, for one thread.
+
+    A parallel loop costs a few microseconds to start even on one thread, once per colour:
+    a fifth of a subcycled wheel-rail step. Both are compiled without ``fastmath``, so the
+    arithmetic of a triangle is IEEE's in either loop and the forces and element states are
+    the same bit for bit (the energy sums are associated otherwise, round-off apart); with
+    reassociation and contraction allowed, LLVM compiled the two loops' bodies differently
+    (a last bit in 22 of 12,944 force components of the 0.71 mm case).
+    """
+    energy = 0.0
+    power = 0.0
+    work = 0.0
+    for col in range(colour_ptr.shape[0] - 1):
+        for e in range(colour_ptr[col], colour_ptr[col + 1]):
+            de, dp, dw = scatter_triangle(x, v, triangles, grad, vol, material_id,
+                                          lame_table, visc, force, visc_state, dt, e)
+            energy += de
+            power += dp
+            work += dw
+    return energy, power, work
+
+
+@numba.njit(cache=True, parallel=True)
 def internal_forces(x, v, triangles, grad, vol, material_id, lame_table, visc, colour_ptr,
-                    force, visc_state, dt):
+                    force, visc_state, dt, serial=False):
     """Add the bulk internal forces to ``force``; return the energies.
 
     Parameters
@@ -482,6 +534,9 @@ def internal_forces(x, v, triangles, grad, vol, material_id, lame_table, visc, c
     dt : float
         Increment since the previous call, s (the positions moved by
         ``dt * v``); 0 for a call that is not a time step.
+    serial : bool
+        Plain loops instead of ``prange`` (for one thread: the same result, bit for bit,
+        without a parallel region per colour).
 
     Returns
     -------
@@ -504,26 +559,16 @@ def internal_forces(x, v, triangles, grad, vol, material_id, lame_table, visc, c
     energy = 0.0
     power = 0.0
     work = 0.0
+    if serial:
+        return internal_forces_serial(x, v, triangles, grad, vol, material_id, lame_table,
+                                      visc, colour_ptr, force, visc_state, dt)
     for col in range(colour_ptr.shape[0] - 1):
         for e in prange(colour_ptr[col], colour_ptr[col + 1]):
-            i = triangles[e, 0]
-            j = triangles[e, 1]
-            k = triangles[e, 2]
-            mat = material_id[e]
-            r = triangle_force(x[i, 0], x[i, 1], x[j, 0], x[j, 1], x[k, 0], x[k, 1],
-                               v[i, 0], v[i, 1], v[j, 0], v[j, 1], v[k, 0], v[k, 1],
-                               grad[e, 0], grad[e, 1], grad[e, 2], grad[e, 3],
-                               grad[e, 4], grad[e, 5], vol[e],
-                               lame_table[mat, 0], lame_table[mat, 1], visc[e, 0], visc[e, 1])
-            work += viscous_step_work(visc_state, e, r[8], r[9], r[10], dt)
-            force[i, 0] -= r[0]
-            force[i, 1] -= r[1]
-            force[j, 0] -= r[2]
-            force[j, 1] -= r[3]
-            force[k, 0] -= r[4]
-            force[k, 1] -= r[5]
-            energy += r[6]
-            power += r[7]
+            de, dp, dw = scatter_triangle(x, v, triangles, grad, vol, material_id,
+                                          lame_table, visc, force, visc_state, dt, e)
+            energy += de
+            power += dp
+            work += dw
     return energy, power, work
 
 
@@ -570,6 +615,8 @@ def owned_update_and_forces(x, v, force, inv_mass, dt, triangles, grad, vol, mat
     energy = 0.0
     power = 0.0
     work = 0.0
+    if n_owned == 0:  # no parallel region for nothing (the wheel-rail runs have none)
+        return energy, power, work
     for e in prange(n_owned):
         i = triangles[e, 0]
         j = triangles[e, 1]
@@ -594,7 +641,7 @@ def owned_update_and_forces(x, v, force, inv_mass, dt, triangles, grad, vol, mat
 
 
 @numba.njit(cache=True, parallel=True, fastmath=FASTMATH)
-def kick_drift_levels(x, v, f, inv_mass, dt, node_level, step):
+def kick_drift_levels(x, v, f, inv_mass, dt, node_level, step, serial=False):
     """Central-difference update with a cadence per node (multi-time-step integration).
 
     A node of level ``l`` is kicked at the steps ``step`` that are multiples of
@@ -604,16 +651,26 @@ def kick_drift_levels(x, v, f, inv_mass, dt, node_level, step):
     numpy equivalent: ``r = 2 ** node_level; on = step % r == 0;
     v[on] += (r dt)[on, None] * f[on] * inv_mass[on]; x += dt * v; f[:] = 0``.
     """
+    if serial:
+        for i in range(x.shape[0]):
+            kick_drift_level(x, v, f, inv_mass, dt, node_level, step, i)
+        return
     for i in prange(x.shape[0]):
-        ratio = 1 << node_level[i]
-        if step % ratio == 0:
-            h = ratio * dt
-            v[i, 0] += h * f[i, 0] * inv_mass[i, 0]
-            v[i, 1] += h * f[i, 1] * inv_mass[i, 1]
-        x[i, 0] += dt * v[i, 0]
-        x[i, 1] += dt * v[i, 1]
-        f[i, 0] = 0.0
-        f[i, 1] = 0.0
+        kick_drift_level(x, v, f, inv_mass, dt, node_level, step, i)
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def kick_drift_level(x, v, f, inv_mass, dt, node_level, step, i):
+    """:func:`kick_drift_levels` for node ``i``."""
+    ratio = 1 << node_level[i]
+    if step % ratio == 0:
+        h = ratio * dt
+        v[i, 0] += h * f[i, 0] * inv_mass[i, 0]
+        v[i, 1] += h * f[i, 1] * inv_mass[i, 1]
+    x[i, 0] += dt * v[i, 0]
+    x[i, 1] += dt * v[i, 1]
+    f[i, 0] = 0.0
+    f[i, 1] = 0.0
 
 
 def subcycling_levels(triangles: np.ndarray, dt_e: np.ndarray, dt: float, max_level: int,

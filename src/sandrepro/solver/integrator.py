@@ -103,7 +103,7 @@ from sandrepro.solver.wheel_contact import (
 Bulk = namedtuple(
     "Bulk",
     "triangles grad vol material_id lame visc colour_ptr shared_ptr n_owned other_nodes "
-    "inv_mass mass node_level slow_ptr level_colour_ptr",
+    "inv_mass mass node_level slow_ptr level_colour_ptr serial",
 )
 Boundary = namedtuple(
     "Boundary",
@@ -128,30 +128,40 @@ TRAVEL_REACHED = 1
 
 
 @numba.njit(cache=True, parallel=True, fastmath=FASTMATH)
-def kick_drift_nodes(x, v, f, inv_mass, dt, nodes):
+def kick_drift_nodes(x, v, f, inv_mass, dt, nodes, serial=False):
     """``v += dt f / m; x += dt v; f = 0`` for ``nodes`` (those owned by no triangle).
 
     ``1/m = 0`` on fixed and prescribed dofs, so their velocity is unchanged here.
     numpy equivalent: ``v[nodes] += dt * f[nodes] * inv_mass[nodes];
     x[nodes] += dt * v[nodes]; f[nodes] = 0``.
     """
+    if serial:  # one thread: no parallel region (the same arithmetic)
+        for q in range(nodes.shape[0]):
+            kick_drift_node(x, v, f, inv_mass, dt, nodes[q])
+        return
     for q in prange(nodes.shape[0]):
-        i = nodes[q]
-        vx = v[i, 0] + dt * f[i, 0] * inv_mass[i, 0]
-        vy = v[i, 1] + dt * f[i, 1] * inv_mass[i, 1]
-        v[i, 0] = vx
-        v[i, 1] = vy
-        x[i, 0] += dt * vx
-        x[i, 1] += dt * vy
-        f[i, 0] = 0.0
-        f[i, 1] = 0.0
+        kick_drift_node(x, v, f, inv_mass, dt, nodes[q])
+
+
+@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
+def kick_drift_node(x, v, f, inv_mass, dt, i):
+    """:func:`kick_drift_nodes` for node ``i``."""
+    vx = v[i, 0] + dt * f[i, 0] * inv_mass[i, 0]
+    vy = v[i, 1] + dt * f[i, 1] * inv_mass[i, 1]
+    v[i, 0] = vx
+    v[i, 1] = vy
+    x[i, 0] += dt * vx
+    x[i, 1] += dt * vy
+    f[i, 0] = 0.0
+    f[i, 1] = 0.0
 
 
 @numba.njit(cache=True, parallel=True)
-def cohesive_by_colour(x, coh, st):
+def cohesive_by_colour(x, coh, st, serial=False):
     """Cohesive forces by colour; chunks of one colour share no node (race-free).
 
-    Returns the recoverable energy (mJ) and the number of elements deleted now.
+    Returns the recoverable energy (mJ) and the number of elements deleted now. ``serial``:
+    plain loops (one thread; the same sums).
     """
     energy = 0.0
     newly = 0
@@ -165,6 +175,17 @@ def cohesive_by_colour(x, coh, st):
     history = st.history
     damage = st.damage
     dissipated = st.dissipated
+    if serial:
+        for col in range(ccp.shape[0] - 1):
+            for ch in range(ccp[col], ccp[col + 1]):
+                s = cp[ch]
+                e = cp[ch + 1]
+                en, nd = cohesive_forces(x, conn[s:e], deleted[s:e], history[s:e],
+                                         damage[s:e], params[chunk_set[ch]], f,
+                                         dissipated[s:e])
+                energy += en
+                newly += nd
+        return energy, newly
     for col in range(ccp.shape[0] - 1):
         for ch in prange(ccp[col], ccp[col + 1]):
             s = cp[ch]
@@ -212,12 +233,12 @@ def plane_contact(x, pl, st):
 
 
 @numba.njit(cache=True)
-def cohesive_and_platen_forces(coh, pl, st, acc, e_strain, visc_work):
+def cohesive_and_platen_forces(coh, pl, st, acc, e_strain, visc_work, serial=False):
     """Cohesive and platen forces (added to ``st.f``); energies into ``acc``.
 
     Returns ``visc_work`` (the bulk's viscous work of the step, mJ) unchanged.
     """
-    e_coh, newly = cohesive_by_colour(st.x, coh, st)
+    e_coh, newly = cohesive_by_colour(st.x, coh, st, serial)
     e_contact = plane_contact(st.x, pl, st)
     acc[ACC_E_STRAIN] = e_strain
     acc[ACC_E_COH] = e_coh
@@ -237,11 +258,11 @@ def evaluate_forces(bulk, coh, pl, st, acc, dt):
     e_strain, _, visc_work = bk.internal_forces(st.x, st.v, bulk.triangles, bulk.grad,
                                                 bulk.vol, bulk.material_id, bulk.lame,
                                                 bulk.visc, bulk.colour_ptr, st.f,
-                                                st.visc_state, dt)
+                                                st.visc_state, dt, bulk.serial)
     # every subcycled level acts at step 0 of its cycle (the next steps count from here)
     e_slow, w_slow = slow_forces(bulk, st, acc, dt, 0)
     return cohesive_and_platen_forces(coh, pl, st, acc, e_strain + e_slow,
-                                      visc_work + w_slow)
+                                      visc_work + w_slow, bulk.serial)
 
 
 @numba.njit(cache=True)
@@ -267,7 +288,7 @@ def slow_forces(bulk, st, acc, dt, step):
             e, _, w = bk.internal_forces(st.x, st.v, bulk.triangles, bulk.grad, bulk.vol,
                                          bulk.material_id, bulk.lame, bulk.visc,
                                          bulk.slow_ptr[a:b + 1], st.f, st.visc_state,
-                                         (1 << lv) * dt)
+                                         (1 << lv) * dt, bulk.serial)
             acc[ACC_E_LEVEL + lv] = e
             work += w
         energy += acc[ACC_E_LEVEL + lv]
@@ -291,14 +312,16 @@ def update_and_forces(bulk, coh, pl, st, acc, dt):
                                            bulk.grad, bulk.vol, bulk.material_id, bulk.lame,
                                            bulk.visc, bulk.n_owned, st.visc_state)
     if bulk.node_level.shape[0] == 0:
-        kick_drift_nodes(x, v, f, bulk.inv_mass, dt, bulk.other_nodes)
+        kick_drift_nodes(x, v, f, bulk.inv_mass, dt, bulk.other_nodes, bulk.serial)
     else:
-        bk.kick_drift_levels(x, v, f, bulk.inv_mass, dt, bulk.node_level, int(acc[ACC_STEP]))
+        bk.kick_drift_levels(x, v, f, bulk.inv_mass, dt, bulk.node_level, int(acc[ACC_STEP]),
+                             bulk.serial)
     e2, _, w2 = bk.internal_forces(x, v, bulk.triangles, bulk.grad, bulk.vol,
                                    bulk.material_id, bulk.lame, bulk.visc, bulk.shared_ptr,
-                                   f, st.visc_state, dt)
+                                   f, st.visc_state, dt, bulk.serial)
     e3, w3 = slow_forces(bulk, st, acc, dt, int(acc[ACC_STEP]) + 1)
-    return cohesive_and_platen_forces(coh, pl, st, acc, e1 + e2 + e3, w1 + w2 + w3)
+    return cohesive_and_platen_forces(coh, pl, st, acc, e1 + e2 + e3, w1 + w2 + w3,
+                                      bulk.serial)
 
 
 # ----------------------------------------------------------------------------
@@ -481,6 +504,9 @@ def advance(n_steps: int, dt: float, bulk, bc, coh, pl, st, acc,
     Returns ``(steps done, travel reached, wheel)``; ``wheel`` is the one passed in,
     or a copy with a longer contact pair list (keep it).
     """
+    one = numba.get_num_threads() == 1
+    if bulk.serial != one:  # one thread: the loops without parallel regions (same sums)
+        bulk = bulk._replace(serial=one)
     done = 0
     while done < n_steps:
         k, status = run_steps(n_steps - done, dt, bulk, bc, coh, pl, st, acc, wheel)
