@@ -60,7 +60,7 @@ simulation:                   # open choices of the explicit run (docs/wheel_rai
   contact_capture: 0.05       # mm, deepest penetration a node-segment pair is taken at
   contact_pickup_depth: 0.001 # mm, a penetration jump past this is a force-free offset (null: never; docs/contact.md)
   contact_skin: 0.02          # mm, Verlet skin of the contact search
-  subcycling_levels: 0        # rail triangles step every 2^l increments, l <= this (0: off; docs/performance.md)
+  subcycling_levels: 4        # rail nodes step at up to 2^4 increments where their triangles allow (0: off; docs/solver.md, docs/performance.md)
   output_interval: 0.25       # mm of travel between history rows
   snapshot_interval: 5.0      # mm of travel between snapshots
 
@@ -108,6 +108,7 @@ convergence:                  # cases rerun with numerical choices changed (repo
     damping_5pct: {simulation.contact_damping: 0.05}        # fragment-pair damping 5 % (base: 0)
     pickup_half: {simulation.contact_pickup_depth: 0.0005}  # the pick-up offset device at 0.0005 mm (base 0.001)
     pickup_double: {simulation.contact_pickup_depth: 0.002} # ... and at 0.002 mm
+    single_rate: {simulation.subcycling_levels: 0}          # every rail node at every increment (base: subcycled to level 4)
 
 cases:
   - {study: size, label: 0.71mm, operation: traction, particle: {diameter: 0.71}}

@@ -21,7 +21,8 @@ KEYS = (
     "steps_per_s", "rolling_steps_per_s", "element_updates_per_s", "contact_share",
     "contact_share_preload", "contact_share_rolling", "peak_rss_mib", "projected_full_wall_s",
     "projected_full_steps", "preload_steps", "rolling_steps", "steps", "wall_s", "dt_s",
-    "n_triangles", "n_cohesive",
+    "n_triangles", "n_cohesive", "element_evaluations_per_s", "element_update_fraction",
+    "ceiling_element_updates_per_s", "share_of_ceiling",
 )
 
 
@@ -65,6 +66,14 @@ def test_bench_case_json_has_positive_finite_figures(root, tmp_path):
     # the element updates count triangles and cohesive elements
     n_el = data["n_triangles"] + data["n_cohesive"]
     assert math.isclose(data["element_updates_per_s"], n_el * data["steps_per_s"], rel_tol=1e-9)
+    # ... and the evaluations those of the triangles due per step (the paper config subcycles)
+    assert data["subcycling_levels"] == cfg["simulation"]["subcycling_levels"]
+    assert 0 < data["element_update_fraction"] <= 1
+    assert data["element_evaluations_per_s"] == pytest.approx(
+        (data["element_update_fraction"] * data["n_triangles"] + data["n_cohesive"])
+        * data["steps_per_s"], rel=1e-9)
+    assert data["share_of_ceiling"] == pytest.approx(
+        data["element_updates_per_s"] / data["ceiling_element_updates_per_s"], rel=1e-9)
     # the full 110 mm case needs far more steps than the stretch
     assert data["projected_full_steps"] > 20 * data["rolling_steps"]
     assert data["chunks"] and all(c["steps"] > 0 for c in data["chunks"])

@@ -22,9 +22,13 @@ so the wheel reaches it after about 3 mm of travel and crushes it within the nex
 the paper case's element count, so its step rate stands for the full run. The run is
 the real one (:func:`sandrepro.wheel_rail.settle_preload`, then
 :func:`sandrepro.wheel_rail.advance` in chunks of 0.25 mm, compiled step loop).
-Reported: steps/s, element updates/s ((triangles + cohesive elements) x steps / s), the
-share of wall time spent in contact, peak memory and the projected wall time of the
-full case. The contact share: after each chunk, the step's contact call
+Reported: steps/s, element updates/s ((triangles + cohesive elements) x steps / s: with
+subcycling, the updates a single-rate solver would do for the same run), the triangle
+evaluations the run does per second (``element_evaluations_per_s``, with
+``element_update_fraction``), the ceiling (a bare linear triangle kernel with scatter and
+nodal update on the same mesh, timed in the same run, :func:`bare_kernel_rate`) and the
+case's share of it, the share of wall time spent in contact, peak memory and the
+projected wall time of the full case. The contact share: after each chunk, the step's contact call
 (:func:`sandrepro.solver.wheel_contact.contact_step`: node-to-segment and wheel contact) is timed
 on copies of the state, with and without a forced rebuild of the pair list; the
 chunk's contact time is ``steps x t_contact + rebuilds x t_rebuild`` with the
@@ -52,6 +56,68 @@ from sandrepro.solver.solver import Solver
 from sandrepro.solver.state import ACC_N_DELETED, ACC_TIME
 
 DEFAULT_STEPS = 2000
+
+#: Steps of the bare kernel (:func:`bare_kernel_rate`) timed beside a case.
+CEILING_STEPS = 300
+
+
+@numba.njit(cache=True)
+def _bare_steps(x, v, f, inv_mass, triangles, grad, vol, lam, mu, dt, n_steps):
+    """The ceiling: ``n_steps`` of a bare linear triangle kernel with scatter and update.
+
+    Per step every node is kicked and drifted, then every triangle (in array order) takes
+    its small-strain stress ``lam tr(e) I + 2 mu e`` from ``e = sym(sum_a x_a (x) g_a) - I``
+    and scatters ``-vol sigma g_a`` to its nodes: no rotation, no viscosity, no colours,
+    no contact.
+    """
+    for _ in range(n_steps):
+        for i in range(x.shape[0]):
+            v[i, 0] += dt * f[i, 0] * inv_mass[i, 0]
+            v[i, 1] += dt * f[i, 1] * inv_mass[i, 1]
+            x[i, 0] += dt * v[i, 0]
+            x[i, 1] += dt * v[i, 1]
+            f[i, 0] = 0.0
+            f[i, 1] = 0.0
+        for e in range(triangles.shape[0]):
+            i = triangles[e, 0]
+            j = triangles[e, 1]
+            k = triangles[e, 2]
+            e11 = x[i, 0] * grad[e, 0] + x[j, 0] * grad[e, 2] + x[k, 0] * grad[e, 4] - 1.0
+            e22 = x[i, 1] * grad[e, 1] + x[j, 1] * grad[e, 3] + x[k, 1] * grad[e, 5] - 1.0
+            e12 = 0.5 * (x[i, 0] * grad[e, 1] + x[j, 0] * grad[e, 3] + x[k, 0] * grad[e, 5]
+                         + x[i, 1] * grad[e, 0] + x[j, 1] * grad[e, 2] + x[k, 1] * grad[e, 4])
+            tr = e11 + e22
+            s11 = vol[e] * (lam * tr + 2.0 * mu * e11)
+            s22 = vol[e] * (lam * tr + 2.0 * mu * e22)
+            s12 = vol[e] * 2.0 * mu * e12
+            f[i, 0] -= s11 * grad[e, 0] + s12 * grad[e, 1]
+            f[i, 1] -= s12 * grad[e, 0] + s22 * grad[e, 1]
+            f[j, 0] -= s11 * grad[e, 2] + s12 * grad[e, 3]
+            f[j, 1] -= s12 * grad[e, 2] + s22 * grad[e, 3]
+            f[k, 0] -= s11 * grad[e, 4] + s12 * grad[e, 5]
+            f[k, 1] -= s12 * grad[e, 4] + s22 * grad[e, 5]
+
+
+def bare_kernel_rate(solver: Solver, n_steps: int = CEILING_STEPS) -> float:
+    """Triangle updates per second (one thread) of :func:`_bare_steps` on ``solver``'s mesh.
+
+    The ceiling the case's rate is set against: the same triangles, nodes and masses, the
+    arithmetic of a linear elastic triangle and nothing else. Works on copies; best of
+    three samples after a warm-up.
+    """
+    b = solver.bulk
+    x = solver.model.nodes.copy()
+    v = np.zeros_like(x)
+    f = np.zeros_like(x)
+    lam, mu = float(b.lame[0, 0]), float(b.lame[0, 1])
+    args = (x, v, f, b.inv_mass, b.triangles, b.grad, b.vol, lam, mu, 1e-12)
+    _bare_steps(*args, 1)
+    best = np.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        _bare_steps(*args, n_steps)
+        best = min(best, time.perf_counter() - t0)
+    return b.triangles.shape[0] * n_steps / best
 
 
 def build_problem(diameter: float = 10.0, size: float = 0.1, speed: float = 1000.0):
@@ -380,9 +446,10 @@ def _roll_in_chunks(setup, st, ws, travel: float) -> tuple[list[dict], float, fl
 
 def _case_rates(setup, st, n_pre: int, t_pre: float, t_roll: float, contact_pre: float,
                 contact_roll: float, full_travel: float) -> dict:
-    """Sizes, rates, contact shares and the projection to the full travel (mm)."""
+    """Sizes, rates, contact shares, the ceiling and the projection to the full travel (mm)."""
     sv = setup.solver
     n_el = sv.model.n_triangles + sv.model.n_cohesive
+    ceiling = bare_kernel_rate(sv)
     n_roll = st.step - n_pre
     roll_rate = n_roll / t_roll
     total_wall = t_pre + t_roll
@@ -408,6 +475,8 @@ def _case_rates(setup, st, n_pre: int, t_pre: float, t_roll: float, contact_pre:
         "element_update_fraction": sv.element_update_fraction,
         "element_evaluations_per_s": (sv.element_update_fraction * sv.model.n_triangles
                                       + sv.model.n_cohesive) * st.step / total_wall,
+        "ceiling_element_updates_per_s": ceiling,
+        "share_of_ceiling": n_el * st.step / total_wall / ceiling,
         "contact_share": (contact_pre + contact_roll) / total_wall,
         "contact_share_preload": contact_pre / t_pre,
         "contact_share_rolling": contact_roll / t_roll,
@@ -441,6 +510,9 @@ def _print_case(out: dict) -> None:
           f"{100 * out['contact_share']:.1f} % of the wall time (preload "
           f"{100 * out['contact_share_preload']:.1f} %, rolling "
           f"{100 * out['contact_share_rolling']:.1f} %)")
+    print(f"  ceiling (a bare linear triangle kernel with scatter and update on this mesh, "
+          f"timed now): {out['ceiling_element_updates_per_s'] / 1e6:.1f} M/s; this case "
+          f"{100 * out['share_of_ceiling']:.0f} % of it")
     print(f"  full case ({out['full_travel_mm']:g} mm): {out['projected_full_steps']} steps, "
           f"projected {out['projected_full_wall_s']:.0f} s wall")
     print(f"peak memory (maxrss) {out['peak_rss_mib']:.0f} MiB")
