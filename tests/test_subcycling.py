@@ -7,8 +7,6 @@ half the body subcycled, the same trajectory as single-rate stepping to the inte
 error, bit-identity when every level is 0, and the wheel-rail preload (Hertz) unchanged.
 """
 
-import math
-
 import numpy as np
 import pytest
 
@@ -94,41 +92,11 @@ def test_all_levels_zero_is_bit_identical_to_no_levels():
 
 
 def test_p_wave_crosses_a_subcycled_strip_at_the_constrained_wave_speed():
-    """1D strain strip; the right half steps at 4x the increment (level 2): the wave
+    """1D strain strip; the nodes beyond 8 mm step at 4x the increment (level 2): the wave
     arrives at the two stations at sqrt((lam + 2 mu) / rho) within 2 %."""
-    E, nu, rho = 63000.0, 0.22, 2.5e-9
-    length, height, size, vel = 20.0, 1.0, 0.1, 1000.0
-    nodes, tri = vb.mesh_rectangle(length, height, size)
-    n = nodes.shape[0]
-    tol = 1e-9 * length
-    fixed = np.zeros((n, 2), bool)
-    fixed[np.abs(np.abs(nodes[:, 1]) - height / 2) < tol, 1] = True
-    pres = np.zeros((n, 2), bool)
-    v = np.zeros((n, 2))
-    left = np.abs(nodes[:, 0]) < tol
-    pres[left, 0] = True
-    v[left, 0] = vel
-    fixed[left, 1] = True
-    model = Model(nodes, tri, np.array([[E, nu, rho]]), fixed=fixed, prescribed=pres,
-                  prescribed_velocity=v, bulk_viscosity=(0.0, 0.0))
-    level = np.where(nodes[:, 0] > 8.0, 2, 0).astype(np.int64)
-    probe = Solver(model, fuse_owned=False)
-    s = Solver(model, dt=probe.dt / 4, fuse_owned=False, node_level=level)
-    lam, mu = vb.lame(E, nu)
-    c_ref = math.sqrt((lam + 2 * mu) / rho)
-    stations = (10.0, 16.0)
-    bands = [np.flatnonzero(np.abs(nodes[:, 0] - x) < 0.75 * size) for x in stations]
-
-    def probe_v(sv, st):
-        vv = sv.velocity(st)
-        return {"station_velocity": np.array([vv[b, 0].mean() for b in bands])}
-
-    st = s.initial_state()
-    h = s.run(st, int(math.ceil(18.0 / c_ref / s.dt)), 4, callback=probe_v)
-    t1 = vb._crossing_time(h["time"], h["station_velocity"][:, 0], 0.5 * vel)
-    t2 = vb._crossing_time(h["time"], h["station_velocity"][:, 1], 0.5 * vel)
-    c = (stations[1] - stations[0]) / (t2 - t1)
-    assert c == pytest.approx(c_ref, rel=0.02)
+    res = vb.wave_speed(stations=(10.0, 16.0), subcycled_beyond=8.0, level=2)
+    assert res["passed"], res
+    assert res["checks"][0]["rel_error"] < 0.02
 
 
 # A coarse, short rail (as in test_wheel_rail) that settles in a few seconds.

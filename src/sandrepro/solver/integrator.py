@@ -34,6 +34,12 @@ All force kernels add *forces on the nodes* into one array ``st.f`` (the convent
 :mod:`sandrepro.elements` and :mod:`sandrepro.contact`), so ``M a = f + f_ext``. A new
 kind of contact is one more call next to the wheel's, with its arrays in a namedtuple.
 
+Multi-time-step integration (``bulk.node_level`` not empty, docs/solver.md): in step 3 a node
+of level ``l`` is kicked only at the multiples of ``2^l`` (with ``2^l dt``) and every node
+drifts, then :func:`slow_forces` evaluates the triangles of the levels due at ``n + 1``.
+With one numba thread (``bulk.serial``, set by :func:`advance`) the loops of step 3 run
+without parallel regions; the forces are the same bit for bit.
+
 The nodal forces are summed in a fixed order: bulk (owned triangles, then the colours),
 cohesive, platens, segment contact, wheel contact, damping, loads. A model prepared with
 ``fuse_owned=False`` (:class:`~sandrepro.solver.solver.Solver`) has ``n_owned = 0``,

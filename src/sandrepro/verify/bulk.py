@@ -271,7 +271,8 @@ def _crossing_time(t: np.ndarray, signal: np.ndarray, level: float) -> float:
 def wave_speed(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QUARTZ["rho"],
                length: float = 20.0, height: float = 1.0, size: float = 0.1,
                velocity: float = 1000.0, stations: tuple[float, float] = (5.0, 15.0),
-               tolerance: float = 0.02) -> dict:
+               tolerance: float = 0.02, subcycled_beyond: float | None = None,
+               level: int = 2) -> dict:
     """P-wave speed in a 1D-strain strip (see module docstring).
 
     Parameters
@@ -279,6 +280,9 @@ def wave_speed(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QU
     length, height, size : strip length and height, element size, mm.
     velocity : imposed x-velocity of the left end, mm/s.
     stations : x positions (mm) where the arrival of ``velocity / 2`` is timed.
+    subcycled_beyond : mm, optional. The nodes with ``x`` beyond it step at ``2^level``
+        increments (multi-time-step integration, docs/solver.md), the increment being the
+        safe one over ``2^level``: the far part runs at its own safe increment.
     """
     nodes, tri = mesh_rectangle(length, height, size)
     n = nodes.shape[0]
@@ -294,6 +298,10 @@ def wave_speed(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QU
     model = Model(nodes, tri, np.array([[E, nu, rho]]), fixed=fixed, prescribed=pres,
                   prescribed_velocity=vel, bulk_viscosity=(0.0, 0.0))
     solver = Solver(model)
+    if subcycled_beyond is not None:
+        node_level = np.where(nodes[:, 0] > subcycled_beyond, level, 0).astype(np.int64)
+        solver = Solver(model, dt=solver.dt / 2 ** level, fuse_owned=False,
+                        node_level=node_level)
     lam, mu = lame(E, nu)
     c_ref = math.sqrt((lam + 2 * mu) / rho)
     t_end = (stations[1] + 0.5 * (length - stations[1])) / c_ref
