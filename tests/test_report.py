@@ -83,6 +83,8 @@ def test_diagnostics_table_from_the_runs(tmp_path):
     other = next(line for line in md.splitlines() if "| size_1.00mm_traction |" in line)
     assert "| 0.02 | 0.02 | 0 |" in other
     assert md.count("| size |") == 7 and md.count("| number |") == 6
+    # the overlap a pair takes as its zero (hand-over, pick-up) has columns of its own
+    assert "| max hand-over zero rail (mm) | hand-over zero fragment (mm) |" in md
 
 
 def _png(path: Path, payload: bytes) -> Path:

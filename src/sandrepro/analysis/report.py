@@ -164,7 +164,8 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
     """Per case: study, case, max |energy error|, max and median KE/IE, the share of
     the travel with KE/IE above :data:`QUASI_STATIC_KE_IE`, max penetration
     into the wheel, particle-rail and fragment-fragment, max overlap particle-rail and
-    fragment-fragment (mm),
+    fragment-fragment beyond the pairs' force-free zeros and the largest of those zeros
+    (the overlap taken at hand-overs and pick-ups, mm),
     travel reached (mm), final fragments, final deleted share, wall time (s)."""
     rows = []
     for study in sorted(datasets):
@@ -183,6 +184,8 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
                 _g(_max(ds, "max_penetration_fragment", i)),
                 _g(_max(ds, "max_overlap_rail", i)),
                 _g(_max(ds, "max_overlap_fragment", i)),
+                _g(_max(ds, "max_contact_offset_rail", i)),
+                _g(_max(ds, "max_contact_offset_fragment", i)),
                 _g(float(ds["reached_mm"].values[i]) if "reached_mm" in ds else float("nan"), 4),
                 _g(float(ds["n_fragments_total"].values[i])
                    if "n_fragments_total" in ds else float("nan"), 4),
@@ -200,6 +203,7 @@ def diagnostics_table(datasets: Mapping) -> str:
                      "median KE/IE (-)", f"travel share KE/IE > {QUASI_STATIC_KE_IE:g}",
                      "max penetration wheel (mm)", "rail (mm)",
                      "fragment (mm)", "max overlap rail (mm)", "overlap fragment (mm)",
+                     "max hand-over zero rail (mm)", "hand-over zero fragment (mm)",
                      "travel reached (mm)", "fragments (end)",
                      "deleted share (end)", "wall time (s)"], rows)
 
