@@ -488,10 +488,10 @@ def list_busy_slaves(cd):
     """List in ``cd.busy_slaves`` the slaves the force calls until the next build visit.
 
     Those with a pair, and those whose contact state is not the released one
-    (:func:`sandrepro.contact.node_to_segment.release_slave`: no stick, no penalty energy, ``k_scale`` 1, ``last_pen`` -1,
-    no offset). Any other slave has no master to find before the next build and nothing
-    to release, so skipping it changes nothing, not even the order of the sums. Returns
-    their number (also in ``meta[META_N_BUSY]``).
+    (:func:`sandrepro.contact.node_to_segment.release_slave`: no stick, no penalty energy,
+    ``k_scale`` 1, ``last_pen`` -1, no offset). Any other slave has no master to find
+    before the next build and nothing to release, so skipping it changes nothing, not even
+    the order of the sums. Returns their number (also in ``meta[META_N_BUSY]``).
     """
     pair_ptr, slave_nodes, busy = cd.pair_ptr, cd.slave_nodes, cd.busy_slaves
     slip, kt_used, k_scale = cd.slip_seg, cd.kt_used, cd.k_scale
