@@ -229,3 +229,18 @@ def test_a_pair_list_that_overflows_mid_step_gives_the_same_run(tmp_path, root, 
     assert finished, "the one-entry pair list never overflowed"
     for name, var in reference.data_vars.items():
         assert np.array_equal(var.values, overflowed[name].values, equal_nan=True), name
+
+
+def test_particle_nodes_through_the_rail_are_counted_as_escaped():
+    """A node deep in the rail or beyond the model counts; the particle on the rail does not."""
+    from sandrepro.wheel_rail.observables import escaped_particle_nodes
+
+    setup = wr.build(paper_config_with({}), "size_0.71mm_traction")
+    st = setup.solver.initial_state()
+    assert escaped_particle_nodes(setup, st) == 0
+    nr = setup.n_rail_nodes
+    x0 = float(st.x[nr, 0])
+    st.x[nr] = (x0, -5.0)           # inside the rail, below its top row
+    st.x[nr + 1] = (x0, -60.0)      # below the encastre bottom (rail depth 50 mm)
+    st.x[nr + 2] = (1.0e4, 0.3)     # beyond the rail's end
+    assert escaped_particle_nodes(setup, st) == 3

@@ -75,6 +75,8 @@ CASE_ATTRIBUTES: dict[str, tuple[str, str]] = {
     "n_cohesive": ("1", "cohesive elements of the particle mesh"),
     "wheel_load_N": ("N", "wheel load N of mu = F_x / N"),
     "wall_time_s": ("s", "wall time of the run"),
+    "escaped_particle_nodes": ("1", "particle nodes that ended beyond the rail's top row or "
+                               "outside the model (passed through the rail)"),
 }
 
 #: Per-case provenance strings taken from the run file's global attributes.

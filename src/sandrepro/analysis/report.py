@@ -166,7 +166,8 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
     into the wheel, particle-rail and fragment-fragment, max overlap particle-rail and
     fragment-fragment beyond the pairs' force-free zeros and the largest of those zeros
     (the overlap taken at hand-overs and pick-ups, mm),
-    travel reached (mm), final fragments, final deleted share, wall time (s)."""
+    travel reached (mm), final fragments, final deleted share, the particle nodes that
+    passed through the rail or left the model, wall time (s)."""
     rows = []
     for study in sorted(datasets):
         ds = datasets[study]
@@ -190,6 +191,8 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
                 _g(float(ds["n_fragments_total"].values[i])
                    if "n_fragments_total" in ds else float("nan"), 4),
                 _g(_last(ds, "fraction_deleted", i)),
+                _g(float(ds["escaped_particle_nodes"].values[i])
+                   if "escaped_particle_nodes" in ds else float("nan"), 4),
                 _g(float(ds["wall_time_s"].values[i]) if "wall_time_s" in ds else float("nan")),
             ))
     return rows
@@ -205,7 +208,8 @@ def diagnostics_table(datasets: Mapping) -> str:
                      "fragment (mm)", "max overlap rail (mm)", "overlap fragment (mm)",
                      "max hand-over zero rail (mm)", "hand-over zero fragment (mm)",
                      "travel reached (mm)", "fragments (end)",
-                     "deleted share (end)", "wall time (s)"], rows)
+                     "deleted share (end)", "escaped particle nodes (end)",
+                     "wall time (s)"], rows)
 
 
 def mesh_tables(summary_paths: Iterable[str | Path]) -> str:

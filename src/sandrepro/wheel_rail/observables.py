@@ -146,3 +146,47 @@ def snapshot(setup: WheelRailSetup, st: State, ws: np.ndarray) -> dict:
         if st.deleted.size else np.zeros(0, bool),
         "fragment_id": labels,
     }
+
+
+def escaped_particle_nodes(setup: WheelRailSetup, st: State, margin: float = 1.0) -> int:
+    """Particle nodes that passed through the rail or left the model (a contact defect).
+
+    Counted: a particle node outside the model's box (beyond either end of the rail or
+    below its encastre bottom by more than ``margin`` mm) or inside a rail triangle that
+    has no node on the rail's top surface (deeper than the top row, where no contact pair
+    holds it: the node-to-segment contact only knows the top surface). A node pressed into
+    the top row within the capture depth is not counted.
+    """
+    nr, mr = setup.n_rail_nodes, setup.n_rail_triangles
+    p = st.x[nr:]
+    if p.shape[0] == 0:
+        return 0
+    x_rail = st.x[:nr]
+    lo = x_rail.min(axis=0) - margin
+    hi = x_rail.max(axis=0) + margin
+    outside = (p[:, 0] < lo[0]) | (p[:, 0] > hi[0]) | (p[:, 1] < lo[1])
+    # rail triangles of no top node, in the model's order
+    tri = setup.solver.model.triangles[:mr]
+    top = np.zeros(nr, bool)
+    top[setup.rail_top_nodes] = True
+    tri = tri[~top[tri].any(axis=1)]
+    a, b, c = st.x[tri[:, 0]], st.x[tri[:, 1]], st.x[tri[:, 2]]
+    inside = np.zeros(p.shape[0], bool)
+    box_lo = np.minimum(np.minimum(a, b), c)
+    box_hi = np.maximum(np.maximum(a, b), c)
+    for k in np.flatnonzero(~outside):
+        q = p[k]
+        cand = np.flatnonzero(np.all((box_lo <= q) & (q <= box_hi), axis=1))
+        if cand.size == 0:
+            continue
+        pa, pb, pc = a[cand], b[cand], c[cand]
+        s1, s2, s3 = _side(pa, pb, q), _side(pb, pc, q), _side(pc, pa, q)
+        if np.any(((s1 >= 0) & (s2 >= 0) & (s3 >= 0)) | ((s1 <= 0) & (s2 <= 0) & (s3 <= 0))):
+            inside[k] = True
+    return int((outside | inside).sum())
+
+
+def _side(u: np.ndarray, w: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Twice the signed area of the triangles ``(u_k, w_k, q)`` (mm^2): > 0 with ``q`` left
+    of ``u -> w``."""
+    return (w[:, 0] - u[:, 0]) * (q[1] - u[:, 1]) - (w[:, 1] - u[:, 1]) * (q[0] - u[:, 0])

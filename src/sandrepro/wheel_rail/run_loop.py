@@ -36,7 +36,7 @@ from sandrepro.wheel_rail.failure import (
 )
 from sandrepro.wheel_rail.fragment_labels import fragments, triangle_fragments
 from sandrepro.wheel_rail.hertz import contact_pressure, fit_hertz_profile
-from sandrepro.wheel_rail.observables import energies, record, snapshot
+from sandrepro.wheel_rail.observables import energies, escaped_particle_nodes, record, snapshot
 from sandrepro.wheel_rail.setup import (
     WheelRailSetup,
     initial_wheel_state,
@@ -400,6 +400,7 @@ def _run_info(setup: WheelRailSetup, st: State, preload: dict, wall: float) -> d
         "preload_peak_pressure_MPa": preload["peak_pressure_MPa"],
         "preload_load_residual": preload["load_residual"],
         "final_fragments": n_frag,
+        "escaped_particle_nodes": escaped_particle_nodes(setup, st),
     }
 
 
