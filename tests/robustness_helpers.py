@@ -18,6 +18,15 @@ import yaml
 
 CASE = "size_0.71mm_traction"
 
+#: A coarse, short rail without a particle that settles in a few seconds (the Hertz preload
+#: tests; the paper config is in verify), as ``paper_config_with`` overrides.
+COARSE = {
+    "rail.x_min": -40.0, "rail.x_max": 40.0, "rail.fine_x_min": 20.0, "rail.fine_x_max": 30.0,
+    "rail.fine_size": 0.5, "rail.surface_size": 0.5, "rail.depth_size": 8.0,
+    "rail.grading_distance": 10.0, "simulation.preload_time": 1.5e-4,
+    "simulation.load_ramp_time": 7.5e-5,
+}
+
 TINY = {
     "rail": {"x_min": -40.0, "x_max": 45.0, "fine_x_min": 25.0, "fine_x_max": 40.0,
              "fine_size": 0.5, "surface_size": 0.5, "depth_size": 8.0, "grading_distance": 10.0},

@@ -9,6 +9,7 @@ error, bit-identity when every level is 0, and the wheel-rail preload (Hertz) un
 
 import numpy as np
 import pytest
+from robustness_helpers import COARSE
 
 from sandrepro import wheel_rail as wr
 from sandrepro.elements import triangle as bk
@@ -97,15 +98,6 @@ def test_p_wave_crosses_a_subcycled_strip_at_the_constrained_wave_speed():
     res = vb.wave_speed(stations=(10.0, 16.0), subcycled_beyond=8.0, level=2)
     assert res["passed"], res
     assert res["checks"][0]["rel_error"] < 0.02
-
-
-# A coarse, short rail (as in test_wheel_rail) that settles in a few seconds.
-COARSE = {
-    "rail.x_min": -40.0, "rail.x_max": 40.0, "rail.fine_x_min": 20.0, "rail.fine_x_max": 30.0,
-    "rail.fine_size": 0.5, "rail.surface_size": 0.5, "rail.depth_size": 8.0,
-    "rail.grading_distance": 10.0, "simulation.preload_time": 1.5e-4,
-    "simulation.load_ramp_time": 7.5e-5,
-}
 
 
 @pytest.mark.parametrize("levels", [4])

@@ -4,21 +4,13 @@ import math
 
 import numpy as np
 import pytest
-from robustness_helpers import CASE, write_tiny_config
+from robustness_helpers import CASE, COARSE, write_tiny_config
 
 from sandrepro import config as cfg
 from sandrepro import wheel_rail as wr
 from sandrepro.solver import integrator
 from sandrepro.solver.wheel_contact import W_MAXPEN
 from sandrepro.verify.wheel_rail_cases import paper_config_with
-
-# A coarse, short rail that settles in a few seconds (the paper config is in verify).
-COARSE = {
-    "rail.x_min": -40.0, "rail.x_max": 40.0, "rail.fine_x_min": 20.0, "rail.fine_x_max": 30.0,
-    "rail.fine_size": 0.5, "rail.surface_size": 0.5, "rail.depth_size": 8.0,
-    "rail.grading_distance": 10.0, "simulation.preload_time": 1.5e-4,
-    "simulation.load_ramp_time": 7.5e-5,
-}
 
 
 def test_hertz_formula_matches_model_md():

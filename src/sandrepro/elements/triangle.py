@@ -698,7 +698,15 @@ def subcycling_levels(triangles: np.ndarray, dt_e: np.ndarray, dt: float, max_le
     node[np.bincount(tri.ravel(), minlength=n_nodes) == 0] = 0
     if keep is not None:
         node[np.asarray(keep, bool)] = 0
-    return node, (node[tri].min(axis=1) if tri.size else own)
+    return node, cadence_levels(tri, node)
+
+
+def cadence_levels(triangles: np.ndarray, node_level: np.ndarray) -> np.ndarray:
+    """Level each triangle is evaluated at: the smallest of its nodes' (int64)."""
+    tri = np.asarray(triangles, np.int64)
+    if tri.size == 0:
+        return np.zeros(tri.shape[0], np.int64)
+    return np.asarray(node_level, np.int64)[tri].min(axis=1)
 
 
 def order_triangles(triangles: np.ndarray, n_nodes: int):

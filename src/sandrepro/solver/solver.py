@@ -189,8 +189,7 @@ class Solver:
             raise ValueError("subcycled nodes need fuse_owned=False")
         #: Level of each node (it steps at ``2^l dt``; 0 = every step).
         self.node_level = nl
-        level = (nl[model.triangles].min(axis=1) if model.n_triangles
-                 else np.zeros(0, np.int64))
+        level = bk.cadence_levels(model.triangles, nl)
         tri_ptr, other_nodes, coh_ptr, slow_ptr, level_colour_ptr = self._order_elements(level)
         tri = model.triangles[self.tri_order]
         mat_id = model.material_id[self.tri_order]
@@ -364,6 +363,14 @@ class Solver:
         e = self.energies(st)
         st.e_total0 = e["kinetic_cd"] + e["strain"] + e["cohesive"] + e["contact"]
         return st
+
+    def triangle_increments(self) -> np.ndarray:
+        """Stable increment of each triangle (s, solver order; bulk viscosity included, no
+        safety factor): :func:`sandrepro.elements.triangle.stable_increments`."""
+        model = self.model
+        return bk.stable_increments(self.length, model.material_id[self.tri_order],
+                                    model.materials, self.density,
+                                    float(model.bulk_viscosity[0]))
 
     def kick_factor(self, step: int) -> np.ndarray:
         """Per node, the multiple of ``dt`` it is kicked with at ``step``: ``2^l`` at the

@@ -190,9 +190,7 @@ def contact_penalties(solver: Solver, scale: float) -> np.ndarray:
     """
     model = solver.model
     tri = model.triangles[solver.tri_order]
-    mat_id = model.material_id[solver.tri_order]
-    dt_e = bk.stable_increments(solver.length, mat_id, model.materials, solver.density,
-                                float(model.bulk_viscosity[0]))
+    dt_e = solver.triangle_increments()
     omega2 = np.zeros(model.n_nodes)
     for k in range(3):
         np.maximum.at(omega2, tri[:, k], (2.0 / dt_e) ** 2)
@@ -219,9 +217,7 @@ def _solver(model: Model, probe: Solver, penalty, springs: float, zeta: float, s
     level = None
     if max_level > 0:
         dt_e = np.empty(model.n_triangles)
-        dt_e[probe.tri_order] = bk.stable_increments(
-            probe.length, model.material_id[probe.tri_order], model.materials, probe.density,
-            float(model.bulk_viscosity[0]))
+        dt_e[probe.tri_order] = probe.triangle_increments()
         level, _ = bk.subcycling_levels(model.triangles, safety * dt_e, dt, max_level,
                                         model.n_nodes, keep_level0)
     solver = Solver(model, safety=safety, dt=dt, mass_scaling_dt=target, fuse_owned=False,
