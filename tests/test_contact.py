@@ -827,10 +827,10 @@ def test_class_pair_factor_stiffens_the_rail_and_reports_penetration_per_kind():
     "node, away, overlap",
     [
         ((0.05, 0.002), (-1, -1), 0.002),  # inside, nearest to the face: the penetration
-        ((0.104, 0.003), (-1, -1), 0.0),  # in the notch past b: behind the face's line, outside
+        ((0.104, 0.003), (-1, -1), None),  # in the notch past b: behind the line, outside
         # inside, nearer the edge b -> c than the face: the inward distance to b -> c
         ((0.085, 0.02), (-1, -1), (-0.05 * 0.02 + 0.08 * 0.015) / math.hypot(0.05, 0.08)),
-        ((-0.004, 0.003), (-1, 1), 0.0),  # in the notch before a
+        ((-0.004, 0.003), (-1, 1), None),  # in the notch before a
         # inside, nearer the edge c -> a: the inward distance to c -> a
         ((0.015, 0.02), (-1, 1), (0.08 * 0.015 - 0.05 * 0.02) / math.hypot(0.05, 0.08)),
     ],
@@ -839,14 +839,20 @@ def test_overlap_is_the_depth_inside_the_master_triangle(node, away, overlap):
     """Triangle a = (0, 0), b = (0.1, 0), c = (0.05, 0.08) with its face a -> b (solid
     above). A fragment corner (its own face pointing away) behind the face's line gets
     the penalty on that distance, and fmeta's overlap is how far it is inside the
-    triangle: the least inward distance to the three edges, zero outside. The corner's
-    face runs from it in the direction ``away``, turned so that it touches nothing else."""
+    triangle: the least inward distance to the three edges. The corner's face runs from it
+    in the direction ``away``, turned so that it touches nothing else. In the notch past an
+    end of the face (within the extent tolerance, behind the face's line, outside the
+    triangle: ``overlap`` None) it is no contact (rule 5, docs/contact.md); it used to get
+    the penalty on its distance behind the extended line."""
     x = np.array([[0.0, 0.0], [0.1, 0.0], [0.05, 0.08], node, np.add(node, away)])
     seg = C.Segments(np.array([[0, 1], [3, 4]]), np.array([[0, 1, 2], [3, 4, -1]]),
                      np.array([1, 1]), np.array([-1, -1]))
     s = Scene(x, seg, np.ones(5, np.int64), k=1.0e5, capture=0.021, ext_tol=0.005)
     s.build()
     f, pen, n_act = s.forces()
+    if overlap is None:
+        assert n_act == 0 and pen == 0.0 and np.all(f == 0.0)
+        return
     assert n_act == 1
     assert pen == pytest.approx(node[1], abs=1e-15)
     np.testing.assert_allclose(f[3], [0.0, -1.0e5 * node[1]], rtol=1e-12)  # out of the body

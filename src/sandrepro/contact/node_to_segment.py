@@ -96,11 +96,21 @@ from sandrepro.contact.surfaces import CLASS_RAIL
 # ------------------------------------------------------------------ candidate choice
 @numba.njit(cache=True, inline="always")
 def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, capi2, tol2,
-                   faces):
+                   faces, kept, kept_capi2):
     """The segment slave ``k`` (at ``(px, py)``, normal ``(mx, my)``) contacts, or -1.
 
-    Rail segments rank first, then the nearest accepted candidate wins; a slave without
-    a free face (``faces`` False) takes rail segments only. Returns the
+    Rail segments rank first; within a class the segment the slave pressed at the last
+    call (``kept``, -1: none) comes before the others, then the nearest accepted candidate
+    wins; a slave without a free face (``faces`` False) takes rail segments only. The kept
+    segment also skips the facing test, and its capture depth is measured from its
+    force-free zero (``kept_capi2``: the squared capture plus offset, mm^2): a pair carrying
+    an offset of 0.046 mm was dropped at 400 N when its penetration reached the capture
+    depth, 0.004 mm past its zero. So a loaded pair does not vanish because the
+    slave's corner normal turned past the perpendicular of its master (on the 0.71 mm
+    particle a corner at 218 N lost its pair that way, was thrown and went through the
+    rail), and a node at the corner of two faces does not switch between them at every
+    step (two fragment corners pressed together did, the force turning by the corner's
+    angle at each switch: a period-two oscillation at 300 m/s). Returns the
     segment and its squared length ``|t|^2`` (mm^2). The selection runs without
     data-dependent branches: ``cross = g L``, ``dot`` along ``L``, distances ``num / l2``
     compared by cross-multiplication. (The hot helpers take arrays, not the contact tuple:
@@ -112,7 +122,7 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
     best_rank = -1.0
     for q in range(pair_ptr[k], pair_ptr[k + 1]):
         s = pair_seg[q]
-        rank = 1.0 if seg_class[s] == CLASS_RAIL else 0.0
+        rank = (1.0 if seg_class[s] == CLASS_RAIL else 0.0) + (0.5 if s == kept else 0.0)
         dx = px - seg_geom[s, 0]
         dy = py - seg_geom[s, 1]
         tx = seg_geom[s, 2]
@@ -124,12 +134,17 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
         dot = dx * tx + dy * ty
         over = min(dot, 0.0) + max(dot - l2, 0.0)
         num = cross * cross + over * over
+        # past an end of a fragment face (by more than round-off): inside its triangle's
+        # other edge at that end (``corner_side``; a node outside a convex corner, behind
+        # the face's extended line only, is outside the body)
         ok = (
             (cross < 0.0)
-            & (cross * cross <= capi2 * l2)
+            & (cross * cross <= (kept_capi2 if s == kept else capi2) * l2)
             & (over * over <= tol2 * l2)
+            & ((over * over <= 1e-18 * l2) | (seg_class[s] == CLASS_RAIL)
+               | (corner_side(seg_geom, s, px, py, dot > l2) >= 0.0))
             & ((vx * vx + vy * vy) * l2 > cross * cross)
-            & ((mx * ty - my * tx <= 0.0) | (seg_class[s] == CLASS_RAIL))
+            & ((mx * ty - my * tx <= 0.0) | (seg_class[s] == CLASS_RAIL) | (s == kept))
             & (faces | (seg_class[s] == CLASS_RAIL))
             & ((rank > best_rank) | ((rank == best_rank) & (num * best_l2 < best_num * l2)))
         )
@@ -141,14 +156,42 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
 
 
 @numba.njit(cache=True, inline="always")
-def release_slave(slip, kt_used, k_scale, last_pen, pen_off, e_pen_last, i, d_fric):
+def corner_side(seg_geom, s, px, py, past_b):
+    """Which side of the owner triangle's edge at an end of segment ``s = a -> b`` the
+    point ``(px, py)`` lies on: > 0 inside (mm^2, twice a signed area).
+
+    The edge ``b -> c`` when the point is past ``b`` (``past_b``), else ``c -> a``; the
+    triangle ``(a, b, c)`` has its solid on the left of each edge. A segment without a
+    triangle (``c`` at 1e150) reads as inside.
+    """
+    ax = seg_geom[s, 0]
+    ay = seg_geom[s, 1]
+    cx = seg_geom[s, 5]
+    cy = seg_geom[s, 6]
+    if cx > 1e149:
+        return 1.0
+    if past_b:
+        ox = ax + seg_geom[s, 2]
+        oy = ay + seg_geom[s, 3]
+        ux = cx - ox
+        uy = cy - oy
+    else:
+        ox = cx
+        oy = cy
+        ux = ax - cx
+        uy = ay - cy
+    return ux * (py - oy) - uy * (px - ox)
+
+
+@numba.njit(cache=True, inline="always")
+def release_slave(slip, kt_used, k_scale, last_pen, last_seg, pen_off, e_pen_last, i, d_fric):
     """Slave ``i`` is out of contact: release its stick, reset its state.
 
     Returns ``d_fric`` and the penalty energy released (mJ). The stick energy the node held
     and the penalty energy of its pair at the last call (``e_pen_last``: a pair lost while
     still pressed, past the capture depth or out of a face's extent, takes it with it) are
-    added to ``d_fric``; ``k_scale`` goes back to 1, ``last_pen`` to -1 (out of contact)
-    and ``pen_off`` to 0.
+    added to ``d_fric``; ``k_scale`` goes back to 1, ``last_pen`` and ``last_seg`` to -1
+    (out of contact) and ``pen_off`` to 0.
     """
     released = e_pen_last[i]
     e_pen_last[i] = 0.0
@@ -158,27 +201,47 @@ def release_slave(slip, kt_used, k_scale, last_pen, pen_off, e_pen_last, i, d_fr
     kt_used[i] = 0.0
     k_scale[i] = 1.0
     last_pen[i] = -1.0
+    last_seg[i] = -1
     pen_off[i] = 0.0
     return d_fric, released
 
 
 @numba.njit(cache=True, inline="always")
-def face_offset(pen_off, i, pen, last, fresh_face, handed_over, pickup_depth):
+def face_offset(pen_off, i, pen, last, approach, fresh_face, handed_over, pickup_depth):
     """Force-free offset (mm) of slave ``i`` at penetration ``pen`` (last call ``last``).
 
     The penetration gained since the last call (all of it for a node out of contact) is
     added to the offset on the first call after faces appeared, for a pair on a new face
     (``fresh_face``) unless the node hands a deleted element's compression over itself
-    (``handed_over``); and on any call where it exceeds ``pickup_depth`` (mm; inf: never):
-    a pair picked up that deep (a node sliding into a face's extent far behind its line)
-    would be thrown out with the whole penalty force at once. Otherwise the offset carried
-    is kept. Never more than ``pen``.
+    (``handed_over``). On any other call, the part of the gain that the motion of the
+    step does not explain (``approach``: the node's approach to the face in the step,
+    mm, :func:`approach_depth`) is added when it exceeds ``pickup_depth`` (mm; inf:
+    never): a pair picked up that deep (a node sliding into a face's extent far behind
+    its line) would be thrown out with the whole penalty force at once, while a node that
+    moves into a face, however fast, meets its full penalty (an offset there let a node
+    at 1 km/s pass through the rail: each step's gain of 0.005 mm became offset).
+    Otherwise the offset carried is kept. Never more than ``pen``.
     """
     off = pen_off[i] if last >= 0.0 else 0.0
     jump = pen - max(last, 0.0)
-    if (fresh_face and not handed_over) or jump > pickup_depth:
+    if fresh_face and not handed_over:
         off += max(jump, 0.0)
+    elif jump - approach > pickup_depth:
+        off += jump - approach
     return min(max(off, 0.0), pen)
+
+
+@numba.njit(cache=True, inline="always")
+def approach_depth(v, dt, i, a, b, xi, nx, ny):
+    """How far slave ``i`` moved into the line of segment ``a -> b`` in the step, mm.
+
+    ``-(w . n) dt``, at least 0, with ``w`` the velocity of the node relative to the
+    point ``xi`` of the segment (mid-step velocities: the positions moved by ``v dt``)
+    and ``n`` the outward normal.
+    """
+    wx = v[i, 0] - (1.0 - xi) * v[a, 0] - xi * v[b, 0]
+    wy = v[i, 1] - (1.0 - xi) * v[a, 1] - xi * v[b, 1]
+    return max(-(wx * nx + wy * ny) * dt, 0.0)
 
 
 @numba.njit(cache=True, inline="always")
@@ -423,6 +486,7 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
     k_class, k_scale, k_seg, kt_seg, mu_matrix = (cd.k_class, cd.k_scale, cd.k_seg, cd.kt_seg,
                                                   cd.mu_matrix)
     k_master, k_node, pen_off, seg_fresh = cd.k_master, cd.k_node, cd.pen_off, cd.seg_fresh
+    last_seg = cd.last_seg
     e_pen_last = cd.e_pen_last
     e_released = 0.0
     first_call = cd.meta[META_FRESH] == 1
@@ -445,10 +509,11 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
         px = x[i, 0]
         py = x[i, 1]
         s, l2 = nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py,
-                               node_normal[i, 0], node_normal[i, 1], capi2, tol2, k_seg[i] > 0.0)
+                               node_normal[i, 0], node_normal[i, 1], capi2, tol2, k_seg[i] > 0.0,
+                               last_seg[i], (cd.capture + pen_off[i]) ** 2)
         if s < 0:
-            d_fric, released = release_slave(slip, kt_used, k_scale, last_pen, pen_off,
-                                             e_pen_last, i, d_fric)
+            d_fric, released = release_slave(slip, kt_used, k_scale, last_pen, last_seg,
+                                             pen_off, e_pen_last, i, d_fric)
             e_released += released
             continue
         pen, frame = pair_frame(seg_geom, s, l2, px, py)
@@ -456,10 +521,14 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
         b = seg_nodes[s, 1]
         kn_i, kt_i = pair_stiffness(k_class, node_class, seg_class, k_scale, k_seg, kt_seg,
                                     k_master, k_node, i, s, a, b)
-        off = face_offset(pen_off, i, pen, last_pen[i], first_call and seg_fresh[s],
+        approach = 0.0
+        if seg_class[s] == CLASS_RAIL:
+            approach = approach_depth(v, dt, i, a, b, frame[5], frame[2], -frame[1])
+        off = face_offset(pen_off, i, pen, last_pen[i], approach, first_call and seg_fresh[s],
                           k_scale[i] < 1.0, pickup_depth)
         pen_off[i] = off
         last_pen[i] = pen
+        last_seg[i] = s
         pen_e = pen - off
         fn = kn_i * pen_e
         es, d_fric = slave_contact_force(v, dt, mass, force, slip, kt_used, i, a, b, frame, fn,

@@ -25,7 +25,8 @@ from sandrepro.contact.surfaces import Segments
 #: penalty of a pair with the node as a master node, N/mm; inf: no limit), ``k_scale`` (hand-over
 #: softening, <= 1), ``l_trib`` (tributary length, mm), ``kt_used`` (stick stiffness at the
 #: last contact, N/mm), ``last_pen`` (penetration at the last call, mm; -1 out of
-#: contact), ``pen_off`` (force-free offset where a face first appeared, mm),
+#: contact), ``last_seg`` (the segment the node pressed at the last call; -1 out of contact),
+#: ``pen_off`` (force-free offset where a face first appeared, mm),
 #: ``e_pen_last`` (penalty energy of the node's pair at the last call, mJ; 0 out of contact),
 #: ``slip_seg`` (n, 2) (stick history, N).
 #:
@@ -47,7 +48,8 @@ from sandrepro.contact.surfaces import Segments
 ContactData = namedtuple(
     "ContactData",
     "wheel_nodes coef_node k_node kt_node mu_node slip_wheel "
-    "coef_seg k_seg kt_seg k_master k_scale l_trib kt_used last_pen pen_off e_pen_last slip_seg "
+    "coef_seg k_seg kt_seg k_master k_scale l_trib kt_used last_pen last_seg pen_off e_pen_last "
+    "slip_seg "
     "seg_nodes seg_active seg_fresh seg_excl seg_class seg_cohesive node_class "
     "contact_on mu_matrix k_class node_group glue coh_alive "
     "capture ext_tol skin cell_size contact_damping pickup_depth "
@@ -86,6 +88,7 @@ def _segment_penalty_fields(n: int, coef_seg, k_seg, kt_seg, k_master) -> dict:
         l_trib=np.zeros(n),
         kt_used=np.zeros(n),
         last_pen=np.full(n, -1.0),
+        last_seg=np.full(n, -1, np.int64),
         pen_off=np.zeros(n),
         e_pen_last=np.zeros(n),
         slip_seg=np.zeros((n, 2)),

@@ -1,0 +1,143 @@
+"""A pressed pair keeps its master: the rules that stop particle nodes going through the rail.
+
+What a full 0.71 mm run showed (docs/contact.md, "Particle nodes through the rail"): a corner
+pressed at 218 N lost its pair when its node normal turned past the perpendicular of its
+master (facing test), was thrown, and every step of its fall into the rail became a
+force-free pick-up offset; two fragment corners pressed together switched faces at every
+step; a node past a convex corner read as behind the extended face; a pair carrying an offset
+was dropped at the capture depth while still loaded. Each test below fails with its rule
+taken out. Units: mm, N, s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sandrepro import contact as C
+
+from test_contact import Scene, block_on_rail
+
+K = 1.0e5  # N/mm, penalty of every slave
+
+
+def face_and_corner(slave_tip):
+    """A particle face 0 -> 1 on y = 0 (its triangle 0, 1, 2 above: outward normal -y) and a
+    slave face 3 -> 4 whose node 3 is 0.003 mm inside it; ``slave_tip`` places node 4, so the
+    slave normal (that of 3 -> 4) faces the master or turns past its perpendicular."""
+    x = np.array([[0.0, 0.0], [0.1, 0.0], [0.05, 0.08], [0.05, 0.003], slave_tip])
+    seg = C.Segments(np.array([[0, 1], [3, 4]]), np.array([[0, 1, 2], [3, 4, -1]]),
+                     np.array([1, 1]), np.array([-1, -1]))
+    return x, seg
+
+
+FACING = [0.04, -0.01]  # slave normal (-0.79, 0.61): faces the master (normal -y)
+TURNED = [0.06, -0.007]  # slave normal (-0.51, -0.86): turned past the perpendicular
+
+
+def test_a_pressed_pair_survives_its_slave_normal_turning_past_the_perpendicular():
+    x, seg = face_and_corner(TURNED)
+    fresh = Scene(x, seg, np.ones(5, np.int64), k=K, capture=0.02)
+    fresh.build()
+    assert fresh.forces()[2] == 0  # a new pair needs the surfaces to face each other
+    x, seg = face_and_corner(FACING)
+    s = Scene(x, seg, np.ones(5, np.int64), k=K, capture=0.02)
+    s.build()
+    f, pen, n_act = s.forces()
+    assert n_act == 1 and pen == pytest.approx(0.003, abs=1e-15)
+    s.x[4] = TURNED  # the corner turns while pressed: the pair holds its force
+    f, pen, n_act = s.forces()
+    assert n_act == 1 and s.cd.last_seg[3] == 0
+    np.testing.assert_allclose(f[3], [0.0, -K * 0.003], rtol=1e-12)
+
+
+def corner_scene():
+    """Square corner of a particle at the origin (solid in x < 0, y < 0): right face 2 -> 1
+    (normal +x) and top face 1 -> 0 (normal +y); slave face 3 -> 4."""
+    x = np.array([[-1.0, 0.0], [0.0, 0.0], [0.0, -1.0], [-0.003, -0.01], [-0.003, -0.5]])
+    e = np.array([[2, 1], [1, 0], [3, 4]])
+    seg = C.Segments(e, np.concatenate([e, -np.ones((3, 1), np.int64)], 1),
+                     np.ones(3, np.int64), -np.ones(3, np.int64))
+    return Scene(x, seg, np.ones(5, np.int64), capture=0.02, k=K)
+
+
+def test_a_node_at_a_corner_keeps_the_face_it_pressed_until_that_face_lets_it_go():
+    s = corner_scene()
+    s.build()
+    f, pen, _ = s.forces()
+    np.testing.assert_allclose(f[3], [K * 0.003, 0.0], rtol=1e-9)  # right face, nearest
+    s.x[3:5] = [[-0.01, -0.006], [-0.01, -0.5]]  # nearer the top face (0.006) than the right
+    f, pen, _ = s.forces()
+    assert s.cd.last_seg[3] == 0  # kept: the right face
+    np.testing.assert_allclose(f[3], [K * 0.01, 0.0], rtol=1e-9)
+    fresh = corner_scene()
+    fresh.x[3:5] = [[-0.01, -0.006], [-0.01, -0.5]]
+    fresh.build()
+    f, _, _ = fresh.forces()
+    np.testing.assert_allclose(f[3], [0.0, K * 0.006], rtol=1e-9)  # a new pair: the nearest
+    s.x[3:5] = [[-0.03, -0.006], [-0.03, -0.5]]  # past the right face's capture depth
+    f, _, _ = s.forces()
+    assert s.cd.last_seg[3] == 1
+    np.testing.assert_allclose(f[3], [0.0, K * 0.006], rtol=1e-9)
+
+
+@pytest.mark.parametrize("vertex, tip, in_contact", [
+    ([0.05, 0.08], [0.104, 0.002], False),  # acute corner: the node is outside the triangle
+    ([0.2, 0.08], [0.102, 0.004], True),  # obtuse corner: inside the triangle's edge at b
+    ([0.2, 0.08], [0.101, 0.003], True),
+    ([0.2, 0.08], [0.102, 0.001], False),  # ... and just outside it
+])
+def test_a_node_past_a_face_end_counts_only_inside_the_face_triangle(vertex, tip, in_contact):
+    """Past the end b of face a -> b (within the extent tolerance) and behind its line, a
+    node is in contact only on the inner side of the triangle's edge b -> c. One pass:
+    the slave body (class 0) against the particle face (class 1)."""
+    x = np.array([[0.0, 0.0], [0.1, 0.0], vertex, tip, [tip[0] - 0.01, tip[1] - 0.013]])
+    seg = C.Segments(np.array([[0, 1], [3, 4]]), np.array([[0, 1, 2], [3, 4, -1]]),
+                     np.array([1, 0]), np.array([-1, -1]))
+    one_pass = np.array([[False, True], [False, False]])
+    s = Scene(x, seg, np.array([1, 1, 1, 0, 0]), k=K, capture=0.02, ext_tol=0.005,
+              contact_on=one_pass)
+    s.build()
+    f, pen, n_act = s.forces()
+    assert n_act == int(in_contact)
+    if in_contact:
+        np.testing.assert_allclose(f[3], [0.0, -K * tip[1]], rtol=1e-9)
+
+
+@pytest.mark.parametrize("speed, force", [(0.0, 0.0), (3.0e5, K * 0.003)])
+def test_a_node_moving_into_the_rail_meets_its_full_penalty_however_fast(speed, force):
+    """A block node found 0.003 mm in the rail, deeper than the pick-up depth (0.001 mm),
+    that did not touch it the step before: at rest (a jump of geometry) the depth is a
+    force-free zero; moving in at 0.003 mm per step (300 m/s at 1e-8 s) it is the step's
+    motion and meets the penalty k 0.003 (an offset let a node at 1 km/s pass through)."""
+    one_pass = np.array([[False, False], [True, False]])  # block nodes on the rail only
+    x, seg, cls = block_on_rail(-0.003)
+    s = Scene(x, seg, cls, k=K, capture=0.02, contact_on=one_pass, pickup_depth=0.001,
+              mu_matrix=np.zeros((2, 2)))
+    s.build()
+    v = np.zeros_like(s.x)
+    v[2:, 1] = -speed  # mm/s, into the rail
+    f, pen, n_act = s.forces(v=v, dt=1e-8)
+    assert n_act == 2 and pen == pytest.approx(0.003, abs=1e-15)
+    np.testing.assert_allclose(f[2:, 1], force, rtol=1e-9, atol=1e-9)
+
+
+def test_a_pair_with_a_force_free_zero_is_held_to_the_capture_depth_past_its_zero():
+    """A corner picked up 0.015 mm inside a face (the zero of its pair) and pressed to
+    0.03 mm, past the capture depth (0.02 mm) but 0.015 mm past its zero, keeps its pair
+    and the force k 0.015; a node found at 0.03 mm is no contact."""
+    x, seg = face_and_corner(FACING)
+    x[3, 1] = 0.015
+    s = Scene(x, seg, np.ones(5, np.int64), k=K, capture=0.02, pickup_depth=0.001)
+    s.build()
+    f, pen, _ = s.forces()
+    np.testing.assert_allclose(f[3], 0.0, atol=1e-9)
+    assert s.cd.pen_off[3] == pytest.approx(0.015, abs=1e-15)
+    for y in np.linspace(0.015, 0.03, 31)[1:]:  # 0.0005 mm per call: no new offset
+        s.x[3, 1] = y
+        f, pen, n_act = s.forces()
+    assert n_act == 1 and pen == pytest.approx(0.03, abs=1e-12)
+    np.testing.assert_allclose(f[3], [0.0, -K * 0.015], rtol=1e-9)
+    fresh = Scene(s.x, seg, np.ones(5, np.int64), k=K, capture=0.02, pickup_depth=0.001)
+    fresh.build()
+    assert fresh.forces()[2] == 0
