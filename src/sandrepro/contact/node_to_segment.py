@@ -42,8 +42,12 @@ once, even while their vertices are still glued round the vertex fans.
   which sits at the apex ``c`` of a thin triangle and would otherwise read as the
   triangle's height deep behind its base.
 * ``capture`` is the deepest penetration taken as contact (deeper ones are ignored, which
-  keeps a node from grabbing the far face of a thin fragment); there is no tracking below
-  it.
+  keeps a node from grabbing the far face of a thin fragment), measured from the pair's
+  force-free zero for the segment the node pressed at the last call (``last_seg``).
+* The segment pressed at the last call ranks first within its class and skips the
+  facing test: a pressed pair keeps its master while the node stays in its extent.
+* Past an end of a fragment face a node counts only inside the face's triangle edge at
+  that end (:func:`corner_side`): outside a convex corner it is outside the body.
 * A node without a free face (``k_seg`` 0: a copy of a particle node inside the body or
   behind a neighbour's face) takes rail segments only.
 * Force-free offsets only where a face first appears: the nodes of a cohesive element
@@ -53,8 +57,9 @@ once, even while their vertices are still glued round the vertex fans.
   the compressed cohesive layers, up to ``t / k_n``) takes that penetration as its pair's
   zero (``pen_off``), which shrinks as the node moves out (``min(offset, pen)``, applied
   where the force is zero, does no work) and ends when the pair does. The same for a pair
-  whose penetration grows by more than ``pickup_depth`` in one call (a numerical device,
-  config ``simulation.contact_pickup_depth``; inf turns it off).
+  whose penetration grows by more than ``pickup_depth`` in one call beyond the node's
+  approach in that call (a numerical device, config ``simulation.contact_pickup_depth``;
+  inf turns it off).
 
 The force of a pair
 -------------------
@@ -521,9 +526,7 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
         b = seg_nodes[s, 1]
         kn_i, kt_i = pair_stiffness(k_class, node_class, seg_class, k_scale, k_seg, kt_seg,
                                     k_master, k_node, i, s, a, b)
-        approach = 0.0
-        if seg_class[s] == CLASS_RAIL:
-            approach = approach_depth(v, dt, i, a, b, frame[5], frame[2], -frame[1])
+        approach = approach_depth(v, dt, i, a, b, frame[5], frame[2], -frame[1])
         off = face_offset(pen_off, i, pen, last_pen[i], approach, first_call and seg_fresh[s],
                           k_scale[i] < 1.0, pickup_depth)
         pen_off[i] = off
