@@ -32,7 +32,7 @@ def face_and_corner(slave_tip):
 
 
 FACING = [0.04, -0.01]  # slave normal (-0.79, 0.61): faces the master (normal -y)
-TURNED = [0.06, -0.007]  # slave normal (-0.51, -0.86): turned past the perpendicular
+TURNED = [0.06, -0.007]  # slave normal (-0.71, -0.71): turned past the perpendicular
 
 
 def test_a_pressed_pair_survives_its_slave_normal_turning_past_the_perpendicular():
@@ -123,24 +123,55 @@ def test_a_node_moving_into_the_rail_meets_its_full_penalty_however_fast(speed, 
 
 
 def test_a_pair_with_a_force_free_zero_is_held_to_the_capture_depth_past_its_zero():
-    """A corner picked up 0.015 mm inside a face (the zero of its pair) and pressed to
-    0.03 mm, past the capture depth (0.02 mm) but 0.015 mm past its zero, keeps its pair
-    and the force k 0.015; a node found at 0.03 mm is no contact."""
+    """A corner picked up 0.019 mm inside a face (the zero of its pair) and pressed to
+    0.038 mm, past the capture depth (0.02 mm) but 0.019 mm past its zero, keeps its pair
+    and the force k 0.019, also after a rebuild of the pair list, whose search radius
+    (capture + extent tolerance + skin = 0.035 mm) no longer reaches it; a node found at
+    0.038 mm is no contact."""
     x, seg = face_and_corner(FACING)
-    x[3, 1] = 0.015
-    s = Scene(x, seg, np.ones(5, np.int64), k=K, capture=0.02, pickup_depth=0.001)
+    x[3, 1] = 0.019
+    s = Scene(x, seg, np.ones(5, np.int64), k=K, capture=0.02, ext_tol=0.005, skin=0.01,
+              pickup_depth=0.001)
     s.build()
     f, pen, _ = s.forces()
     np.testing.assert_allclose(f[3], 0.0, atol=1e-9)
-    assert s.cd.pen_off[3] == pytest.approx(0.015, abs=1e-15)
-    for y in np.linspace(0.015, 0.03, 31)[1:]:  # 0.0005 mm per call: no new offset
+    assert s.cd.pen_off[3] == pytest.approx(0.019, abs=1e-15)
+    for y in np.linspace(0.019, 0.038, 39)[1:]:  # 0.0005 mm per call: no new offset
         s.x[3, 1] = y
         f, pen, n_act = s.forces()
-    assert n_act == 1 and pen == pytest.approx(0.03, abs=1e-12)
-    np.testing.assert_allclose(f[3], [0.0, -K * 0.015], rtol=1e-9)
+    assert n_act == 1 and pen == pytest.approx(0.038, abs=1e-12)
+    np.testing.assert_allclose(f[3], [0.0, -K * 0.019], rtol=1e-9)
+    s.build()
+    assert not {p for p in s.pair_set() if p[0] == 3}  # the rebuilt list: no pair of node 3
+    f, pen, n_act = s.forces()
+    assert n_act == 1
+    np.testing.assert_allclose(f[3], [0.0, -K * 0.019], rtol=1e-9)
     fresh = Scene(s.x, seg, np.ones(5, np.int64), k=K, capture=0.02, pickup_depth=0.001)
     fresh.build()
     assert fresh.forces()[2] == 0
+
+
+def test_a_kept_fragment_face_gives_way_to_the_rail():
+    """A fragment node pressed into a fragment face keeps it against other fragment faces,
+    but once the rail holds it too the rail (a half-space) ranks first."""
+    x = np.array([[1.0, 0.0], [-1.0, 0.0],  # rail segment 0 -> 1 on y = 0, rail below
+                  [-0.05, 0.003], [0.05, 0.003], [0.0, -0.08],  # a fragment below it
+                  [0.0, 0.001], [0.0, 0.1]])  # node 5 on a face 5 -> 6
+    seg = C.Segments.concatenate([
+        C.rail_segments(np.array([[0, 1]])),
+        C.Segments(np.array([[3, 2], [5, 6]]), np.array([[3, 2, 4], [5, 6, -1]]),
+                   np.array([1, 1]), np.array([-1, -1])),
+    ])
+    s = Scene(x, seg, np.array([0, 0, 1, 1, 1, 1, 1]), k=K, capture=0.02,
+              mu_matrix=np.zeros((2, 2)))
+    s.build()
+    s.forces()
+    assert s.cd.last_seg[5] == 1  # the fragment face 3 -> 2 (the rail is 0.001 mm away)
+    s.x[5, 1] = -0.001  # now 0.001 mm into the rail, 0.004 mm into the fragment face
+    s.build()
+    f, pen, n_act = s.forces()
+    assert s.cd.last_seg[5] == 0
+    np.testing.assert_allclose(f[5], [0.0, K * 0.001], rtol=1e-9)
 
 
 @pytest.mark.parametrize("speed, force", [(0.0, 0.0), (3.0e5, K * 0.003)])

@@ -501,7 +501,7 @@ def list_busy_slaves(cd):
         i = slave_nodes[k]
         if (pair_ptr[k + 1] > pair_ptr[k] or e_pen_last[i] != 0.0 or slip[i, 0] != 0.0
                 or slip[i, 1] != 0.0 or kt_used[i] != 0.0 or k_scale[i] != 1.0
-                or last_pen[i] != -1.0 or pen_off[i] != 0.0 or cd.last_seg[i] != -1):
+                or last_pen[i] != -1.0 or pen_off[i] != 0.0):
             busy[nb] = k
             nb += 1
     cd.meta[META_N_BUSY] = nb

@@ -110,7 +110,9 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
     segment also skips the facing test, and its capture depth is measured from its
     force-free zero (``kept_capi2``: the squared capture plus offset, mm^2): a pair carrying
     an offset of 0.046 mm was dropped at 400 N when its penetration reached the capture
-    depth, 0.004 mm past its zero. So a loaded pair does not vanish because the
+    depth, 0.004 mm past its zero. The kept segment is tested even when the pair list
+    (``pair_seg[pair_ptr[k]:pair_ptr[k + 1]]``) does not hold it. So a loaded pair does not
+    vanish because the
     slave's corner normal turned past the perpendicular of its master (on the 0.71 mm
     particle a corner at 218 N lost its pair that way, was thrown and went through the
     rail), and a node at the corner of two faces does not switch between them at every
@@ -125,8 +127,14 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
     best_num = 1.0
     best_l2 = 0.0
     best_rank = -1.0
-    for q in range(pair_ptr[k], pair_ptr[k + 1]):
-        s = pair_seg[q]
+    end = pair_ptr[k + 1]
+    for q in range(pair_ptr[k], end + 1):
+        # the kept segment once more after the listed ones: a pair held past the capture
+        # depth (to its zero plus the capture) may be deeper than the search radius of
+        # the pair list, and a rebuild would leave it out
+        s = pair_seg[q] if q < end else kept
+        if s < 0:
+            break
         rank = (1.0 if seg_class[s] == CLASS_RAIL else 0.0) + (0.5 if s == kept else 0.0)
         dx = px - seg_geom[s, 0]
         dy = py - seg_geom[s, 1]
@@ -457,7 +465,8 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
         ``k_class[node_class, seg_class]`` and, within one class, ``k_scale``
         and at most ``k_master`` of the master nodes (:func:`pair_stiffness`); friction
         ``mu_matrix``. Updates ``slip_seg`` (N), ``last_pen`` (mm, -1 out of contact),
-        ``pen_off`` (:func:`face_offset`), ``e_pen_last`` (mJ; a pair lost while pressed
+        ``last_seg`` (the master chosen, -1 none), ``pen_off`` (:func:`face_offset`),
+        ``e_pen_last`` (mJ; a pair lost while pressed
         adds it to ``fmeta[FMETA_RELEASED]`` and to the dissipation), ``kt_used``
         (:func:`carry_stick_history`)
         and the deepest penetration, overlap beyond the pair's force-free zero

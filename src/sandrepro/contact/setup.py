@@ -196,7 +196,8 @@ def contact_data(
         Sizes of the pair-list arrays
         (:func:`~sandrepro.contact.broad_phase.pair_work_arrays`).
 
-    The stick histories are zero, ``k_scale`` is 1, ``last_pen`` is -1 (out of contact),
+    The stick histories are zero, ``k_scale`` is 1, ``last_pen`` and ``last_seg`` are -1
+    (out of contact),
     the glue groups are the nodes themselves.
     """
     node_class = np.array(node_class, dtype=np.int64)
