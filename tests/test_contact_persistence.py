@@ -174,10 +174,12 @@ def test_a_kept_fragment_face_gives_way_to_the_rail():
     np.testing.assert_allclose(f[5], [0.0, K * 0.001], rtol=1e-9)
 
 
-@pytest.mark.parametrize("speed, force", [(0.0, 0.0), (3.0e5, K * 0.003)])
-def test_a_node_moving_into_a_fragment_face_meets_its_full_penalty_however_fast(speed, force):
-    """The same on a fragment face: a corner found 0.003 mm inside a face it did not touch
-    the step before gets a force-free zero at rest and the penalty k 0.003 moving in."""
+
+@pytest.mark.parametrize("speed", [0.0, 3.0e5])
+def test_a_node_jumping_into_a_fragment_face_gets_a_force_free_zero_however_it_moves(speed):
+    """On a fragment face the whole jump past the pick-up depth is the pair's zero, moving or
+    not (the approach rule is for the rail only: on every pair it stopped the full braking
+    run, docs/contact.md)."""
     x, seg = face_and_corner(FACING)
     s = Scene(x, seg, np.ones(5, np.int64), k=K, capture=0.02, pickup_depth=0.001,
               mu_matrix=np.zeros((2, 2)))
@@ -186,4 +188,5 @@ def test_a_node_moving_into_a_fragment_face_meets_its_full_penalty_however_fast(
     v[3, 1] = speed  # mm/s, up into the face (its solid is above it)
     f, pen, n_act = s.forces(v=v, dt=1e-8)
     assert n_act == 1 and pen == pytest.approx(0.003, abs=1e-15)
-    np.testing.assert_allclose(f[3], [0.0, -force], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(f[3], 0.0, atol=1e-9)
+    assert s.cd.pen_off[3] == pytest.approx(0.003, abs=1e-15)

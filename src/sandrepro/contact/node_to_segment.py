@@ -57,9 +57,9 @@ once, even while their vertices are still glued round the vertex fans.
   the compressed cohesive layers, up to ``t / k_n``) takes that penetration as its pair's
   zero (``pen_off``), which shrinks as the node moves out (``min(offset, pen)``, applied
   where the force is zero, does no work) and ends when the pair does. The same for a pair
-  whose penetration grows by more than ``pickup_depth`` in one call beyond the node's
-  approach in that call (a numerical device, config ``simulation.contact_pickup_depth``;
-  inf turns it off).
+  whose penetration grows by more than ``pickup_depth`` in one call (on a rail pair:
+  beyond the node's approach in that call; a numerical device, config
+  ``simulation.contact_pickup_depth``; inf turns it off).
 
 The force of a pair
 -------------------
@@ -228,7 +228,8 @@ def face_offset(pen_off, i, pen, last, approach, fresh_face, handed_over, pickup
     (``fresh_face``) unless the node hands a deleted element's compression over itself
     (``handed_over``). On any other call, the part of the gain that the motion of the
     step does not explain (``approach``: the node's approach to the face in the step,
-    mm, :func:`approach_depth`) is added when it exceeds ``pickup_depth`` (mm; inf:
+    mm, :func:`approach_depth`; the caller passes 0 for fragment faces) is added when it
+    exceeds ``pickup_depth`` (mm; inf:
     never): a pair picked up that deep (a node sliding into a face's extent far behind
     its line) would be thrown out with the whole penalty force at once, while a node that
     moves into a face, however fast, meets its full penalty (an offset there let a node
@@ -535,7 +536,9 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
         b = seg_nodes[s, 1]
         kn_i, kt_i = pair_stiffness(k_class, node_class, seg_class, k_scale, k_seg, kt_seg,
                                     k_master, k_node, i, s, a, b)
-        approach = approach_depth(v, dt, i, a, b, frame[5], frame[2], -frame[1])
+        approach = 0.0  # fragment faces: the whole jump (docs/contact.md says why)
+        if seg_class[s] == CLASS_RAIL:
+            approach = approach_depth(v, dt, i, a, b, frame[5], frame[2], -frame[1])
         off = face_offset(pen_off, i, pen, last_pen[i], approach, first_call and seg_fresh[s],
                           k_scale[i] < 1.0, pickup_depth)
         pen_off[i] = off
