@@ -13,10 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_contact import Scene, block_on_rail
 
 from sandrepro import contact as C
-
-from test_contact import Scene, block_on_rail
 
 K = 1.0e5  # N/mm, penalty of every slave
 

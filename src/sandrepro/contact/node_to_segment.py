@@ -112,12 +112,11 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
     an offset of 0.046 mm was dropped at 400 N when its penetration reached the capture
     depth, 0.004 mm past its zero. The kept segment is tested even when the pair list
     (``pair_seg[pair_ptr[k]:pair_ptr[k + 1]]``) does not hold it. So a loaded pair does not
-    vanish because the
-    slave's corner normal turned past the perpendicular of its master (on the 0.71 mm
-    particle a corner at 218 N lost its pair that way, was thrown and went through the
-    rail), and a node at the corner of two faces does not switch between them at every
-    step (two fragment corners pressed together did, the force turning by the corner's
-    angle at each switch: a period-two oscillation at 300 m/s). Returns the
+    vanish because the slave's corner normal turned past the perpendicular of its master
+    (on the 0.71 mm particle a corner at 218 N lost its pair that way, was thrown and went
+    through the rail), and a node at the corner of two faces does not switch between them
+    at every step (two fragment corners pressed together did, the force turning by the
+    corner's angle at each switch: a period-two oscillation at 300 m/s). Returns the
     segment and its squared length ``|t|^2`` (mm^2). The selection runs without
     data-dependent branches: ``cross = g L``, ``dot`` along ``L``, distances ``num / l2``
     compared by cross-multiplication. (The hot helpers take arrays, not the contact tuple:
@@ -169,30 +168,30 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
 
 
 @numba.njit(cache=True, inline="always")
-def corner_side(seg_geom, s, px, py, past_b):
-    """Which side of the owner triangle's edge at an end of segment ``s = a -> b`` the
-    point ``(px, py)`` lies on: > 0 inside (mm^2, twice a signed area).
-
-    The edge ``b -> c`` when the point is past ``b`` (``past_b``), else ``c -> a``; the
-    triangle ``(a, b, c)`` has its solid on the left of each edge. A segment without a
-    triangle (``c`` at 1e150) reads as inside.
-    """
+def end_edge(seg_geom, s, past_b):
+    """The owner triangle's other edge at an end of segment ``s = a -> b``: its start and
+    direction ``(o_x, o_y, u_x, u_y)`` (mm), ``b -> c`` at ``b`` (``past_b``), else ``c -> a``
+    (the triangle ``(a, b, c)`` has its solid on the left of each edge)."""
     ax = seg_geom[s, 0]
     ay = seg_geom[s, 1]
     cx = seg_geom[s, 5]
     cy = seg_geom[s, 6]
-    if cx > 1e149:
-        return 1.0
     if past_b:
         ox = ax + seg_geom[s, 2]
         oy = ay + seg_geom[s, 3]
-        ux = cx - ox
-        uy = cy - oy
-    else:
-        ox = cx
-        oy = cy
-        ux = ax - cx
-        uy = ay - cy
+        return ox, oy, cx - ox, cy - oy
+    return cx, cy, ax - cx, ay - cy
+
+
+@numba.njit(cache=True, inline="always")
+def corner_side(seg_geom, s, px, py, past_b):
+    """Which side of the owner triangle's edge at an end of segment ``s = a -> b``
+    (:func:`end_edge`) the point ``(px, py)`` lies on: > 0 inside (mm^2, twice a signed
+    area). A segment without a triangle (``c`` at 1e150) reads as inside.
+    """
+    if seg_geom[s, 5] > 1e149:
+        return 1.0
+    ox, oy, ux, uy = end_edge(seg_geom, s, past_b)
     return ux * (py - oy) - uy * (px - ox)
 
 
@@ -402,7 +401,7 @@ def slave_contact_force(v, dt, mass, force, slip, kt_used, i, a, b, frame, fn, k
 
 
 @numba.njit(cache=True, inline="always")
-def overlap_depth(x, seg_geom, seg_excl, seg_class, s, px, py, pen):
+def overlap_depth(seg_geom, seg_excl, seg_class, s, px, py, pen):
     """How far the node ``(px, py)`` at penetration ``pen`` is inside segment ``s``'s body, mm.
 
     Inside the owner triangle of a fragment face: the least inward distance to its three
@@ -412,22 +411,12 @@ def overlap_depth(x, seg_geom, seg_excl, seg_class, s, px, py, pen):
     but past its end (``ext_tol``), has a penetration and no overlap.
     """
     ov = pen
-    c = seg_excl[s, 2]
-    if seg_class[s] != CLASS_RAIL and c >= 0:
-        ax = seg_geom[s, 0]
-        ay = seg_geom[s, 1]
-        bx = ax + seg_geom[s, 2]
-        by = ay + seg_geom[s, 3]
-        ux = x[c, 0] - bx
-        uy = x[c, 1] - by
-        u2 = ux * ux + uy * uy
-        if u2 > 0.0:  # a collapsed edge tells nothing
-            ov = min(ov, (ux * (py - by) - uy * (px - bx)) / math.sqrt(u2))
-        ux = ax - x[c, 0]
-        uy = ay - x[c, 1]
-        u2 = ux * ux + uy * uy
-        if u2 > 0.0:
-            ov = min(ov, (ux * (py - x[c, 1]) - uy * (px - x[c, 0])) / math.sqrt(u2))
+    if seg_class[s] != CLASS_RAIL and seg_excl[s, 2] >= 0:
+        for past_b in (True, False):  # the edges b -> c and c -> a (:func:`end_edge`)
+            ox, oy, ux, uy = end_edge(seg_geom, s, past_b)
+            u2 = ux * ux + uy * uy
+            if u2 > 0.0:  # a collapsed edge tells nothing
+                ov = min(ov, (ux * (py - oy) - uy * (px - ox)) / math.sqrt(u2))
     return max(ov, 0.0)
 
 
@@ -556,7 +545,7 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
         n_active += 1
         if pen > max_pen:
             max_pen = pen
-        ov = overlap_depth(x, seg_geom, seg_excl, seg_class, s, px, py, pen)
+        ov = overlap_depth(seg_geom, seg_excl, seg_class, s, px, py, pen)
         deepest = deepest_update(deepest, node_class[i] == seg_class[s], pen, ov, off)
     cd.meta[META_FRESH] = 0
     cd.fmeta[FMETA_PEN_RAIL] = deepest[0]
