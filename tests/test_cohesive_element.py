@@ -16,7 +16,7 @@ from sandrepro import verify
 from sandrepro.elements.cohesive import cohesive_forces, cohesive_stiffness_dt
 from sandrepro.geometry.cohesive_insertion import cohesive_normals, insert_cohesive
 from sandrepro.materials.traction_separation import mixed_mode_openings, params_array
-from sandrepro.verify.cohesive import drive_opening_path
+from sandrepro.verify.cohesive import drive_opening_path, drive_opening_sequence
 
 P = params_array()
 K_N, K_S, N_MAX, S_MAX = P[:4]
@@ -64,7 +64,7 @@ def moment(x, f):
 
 
 def _separate(direction, g_ref, d_mf):
-    """Drive to separation with 2e-7 mm steps; check work, closed form and final opening."""
+    """Drive to separation with 2e-7 mm steps; check work, booked Y dD and final opening."""
     step = 2e-7  # mm
     amps = step * np.arange(1, 200_001, dtype=np.float64)
     t_n, t_s, damage, elastic, diss, gone = drive_opening_path(
@@ -76,7 +76,8 @@ def _separate(direction, g_ref, d_mf):
     t = np.concatenate([[0.0], t_along])
     work = float(np.sum(0.5 * (t[1:] + t[:-1]) * np.diff(a)))
     assert work == pytest.approx(g_ref, rel=1e-3)  # N/mm, trapezoidal rule
-    assert diss[-1] / (L * 1.0) == pytest.approx(g_ref, rel=1e-9)  # closed form, exact
+    # Y dD by the trapezoidal rule: second order in the step (measured 1.5e-9 in mode I).
+    assert diss[-1] / (L * 1.0) == pytest.approx(g_ref, rel=1e-8)
     assert amps[t_n.size - 1] == pytest.approx(d_mf, abs=2 * step)
 
 
@@ -124,6 +125,42 @@ def test_work_equals_elastic_plus_dissipated_along_the_path():
     work = np.cumsum(0.5 * (t[1:] + t[:-1]) * np.diff(a)) * L  # mJ
     np.testing.assert_allclose(work, elastic + diss, rtol=0, atol=1e-5 * work.max())
     assert diss[-1] == pytest.approx(0.136 * L, rel=1e-9)  # BK G_c at 60 deg
+
+
+def _segments(*corners, n=40_000):
+    """Openings (normal, tangential) in mm along straight legs between the corners."""
+    legs = []
+    for a, b in zip(corners[:-1], corners[1:]):
+        t = np.linspace(0.0, 1.0, n + 1)[1:, None]
+        legs.append(np.asarray(a) + (np.asarray(b) - np.asarray(a)) * t)
+    return np.concatenate(legs)
+
+
+def _path_work(openings, t_n, t_s):
+    """Cumulative work of the tractions along the openings, trapezoidal rule (mJ)."""
+    m = t_n.size
+    o = np.concatenate([[[0.0, 0.0]], openings[:m]])
+    t = np.concatenate([[[0.0, 0.0]], np.stack([t_n, t_s], axis=1)])
+    return np.cumsum(np.sum(0.5 * (t[1:] + t[:-1]) * np.diff(o, axis=0), axis=1)) * L
+
+
+@pytest.mark.parametrize("path", ["shear_unload_open", "spiral"])
+def test_work_equals_elastic_plus_dissipated_when_the_mix_changes_under_damage(path):
+    # Shear to 0.004 mm (D = 0.91 in mode II), unload, open in mode I: the mode I law
+    # raises D to 0.947 at once at a small opening. Booking phi(D) - phi(D_old) at the
+    # current mix gave 17 % more dissipation than the work done on this path; Y dD
+    # books what the damage takes from the recoverable energy (measured 1.4e-10).
+    # Spiral: the mix turns from mode I to mode II while the opening grows (3e-7).
+    if path == "shear_unload_open":
+        openings = _segments((0.0, 0.0), (0.0, 0.004), (0.0, 0.0), (0.01, 0.0))
+    else:
+        theta = np.linspace(0.0, 0.5 * math.pi, 400_000)[1:]
+        radius = np.linspace(0.0, 0.04, 400_000)[1:]
+        openings = np.stack([radius * np.cos(theta), radius * np.sin(theta)], axis=1)
+    t_n, t_s, damage, elastic, diss, gone = drive_opening_sequence(openings, P, L, True)
+    assert gone[-1]
+    work = _path_work(openings, t_n, t_s)
+    np.testing.assert_allclose(elastic + diss, work, rtol=0, atol=2e-6 * work.max())
 
 
 def test_compression_never_damages():
@@ -250,7 +287,8 @@ def test_configurable_deletion_threshold_books_the_remaining_energy_as_dissipate
     t0 = K_N * d_m0
     t_del = t0 * (d_mf - a_del) / (d_mf - d_m0)
     work = 0.5 * t0 * d_m0 + 0.5 * (t0 + t_del) * (a_del - d_m0)  # N/mm, bilinear area
-    assert st["dissipated"][0] == pytest.approx(work * L, rel=1e-9)
+    # 2000 steps to 0.99 d_mf: Y dD within 1e-5 (measured 1.5e-6) of the bilinear area.
+    assert st["dissipated"][0] == pytest.approx(work * L, rel=1e-5)
     assert st["dissipated"][0] < 0.1 * L
 
 

@@ -30,13 +30,13 @@ zero, and a rigid motion of the element changes nothing. The terms in ``M`` and 
 are of relative size ``d / L``; without them the force couple of a mixed-mode
 opening with ``k_n != k_s`` would not balance.
 
-Dissipation is accumulated in closed form: when the damage of a point rises from
-``D_old`` to ``D`` the element gains ``w (phi(D) - phi(D_old))`` with
-``phi`` the radial-path dissipation density of
-:func:`sandrepro.materials.traction_separation.dissipated_energy_density` at the
-current mode mix.
-On a radial path the sum telescopes to ``w phi(D)``, exactly ``w G_c`` at
-separation, with no time-step error. When an element is deleted the
+Dissipation: when the damage of a point rises from ``D_old`` to ``D`` the element
+gains ``w Y (D - D_old)``, ``Y = (k_n <d_n>^2 + k_s d_s^2) / 2`` over the update,
+the recoverable energy that the rise removes
+(:mod:`sandrepro.materials.traction_separation`). On a radial path the sum equals
+``w G_c`` at separation (the closed form of
+:func:`~sandrepro.materials.traction_separation.dissipated_energy_density`) to second
+order in the opening increment. When an element is deleted the
 recoverable energy it still held (zero at ``D = 1``) is added too, so that work
 = elastic + dissipated stays continuous across deletion. An element whose
 current mid-line is shorter than ``MIN_LENGTH`` (1e-12 mm) is degenerate and

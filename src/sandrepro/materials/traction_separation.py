@@ -73,6 +73,24 @@ Energies per unit area (N/mm)::
 path; it equals ``G_c`` at ``D = 1``. It is written in terms of ``D`` and the current
 mode mix so that it stays defined when ``D`` is held above the history formula.
 
+The kernel books the dissipation of each update as ``Y dD``, with the damage energy
+release rate ``Y = (k_n <d_n>^2 + k_s d_s^2) / 2`` (the recoverable energy a damage
+rise removes at fixed opening), so work = recoverable + dissipated holds on any path.
+``Y`` is taken by the trapezoidal rule over the update: where the effective opening
+passed its old maximum, from ``Y (d_max_old / d_m)^2`` (the same opening direction at
+the old maximum) to ``Y``; where the damage grew without a new maximum (the mix
+changed), at the current ``Y``. On a radial path the sum then equals ``phi`` to second
+order in the opening increment (2e-7 mm steps to separation in mode I: 5e-9 of
+``G_c``). Booking ``phi(D) - phi(D_old)`` at the current mix alone, as before, is
+exact on radial paths but not where the mix changes while the damage grows: loading
+in shear to 0.004 mm, unloading, then opening in mode I to separation booked 17 % more
+than the work done; ``Y dD`` books it to 1e-9 (``tests/test_cohesive_element.py``).
+One cap: an update never books more than ``phi(D) - phi(D_old)``. Where one update
+jumps across the softening branch (an opening past ``d_mf`` in one step) the end
+point's ``Y`` is not the ``Y`` along the way and would book far more than ``G_c``
+(a mode I jump to 0.05 mm: 394 ``G_c``); the cap books ``G_c``, what a resolved
+radial path dissipates. On resolved paths the cap is inactive to second order.
+
 Degenerate cases: pure mode I (``d_s = 0``, ``B = 0``), pure mode II (``<d_n> = 0``,
 ``B = 1``) and ``d_m = 0`` (no direction: the mode-I values are returned and the
 damage is left unchanged) produce no NaN. If ``d_mf <= d_m0`` (an energy too small
@@ -265,9 +283,11 @@ def traction(d_n, d_s, d_max_old, damage_old, k_n, k_s, n_max, s_max, g_n, g_s, 
     damage : float
         Updated damage (-).
     d_phi : float
-        Energy dissipated per unit area in this update (N/mm),
-        ``phi(damage) - phi(damage_old)`` of :func:`dissipated_energy_density` at the
-        current mode mix; 0 when the damage did not grow.
+        Energy dissipated per unit area in this update (N/mm), ``Y (damage -
+        damage_old)`` with ``Y = (k_n <d_n>^2 + k_s d_s^2) / 2`` the damage energy
+        release rate, by the trapezoidal rule over the update and at most
+        ``phi(damage) - phi(damage_old)`` (module docstring); 0 when the damage did not
+        grow.
     """
     # Branch-free Macaulay brackets: the sign of d_n is unpredictable across elements.
     dp = max(d_n, 0.0)
@@ -290,8 +310,16 @@ def traction(d_n, d_s, d_max_old, damage_old, k_n, k_s, n_max, s_max, g_n, g_s, 
             )
             dd = damage_from_history(d_max, d_m0, d_mf)
             if dd > damage:
-                d_phi = dissipated_energy_density(dd, d_m0, d_mf, g_c) - dissipated_energy_density(
-                    damage, d_m0, d_mf, g_c
+                # Y dD, Y = (k_n <d_n>^2 + k_s d_s^2) / 2, by the trapezoidal rule over the
+                # step: where the opening passed its old maximum, Y runs (radially) from
+                # Y (d_max_old / d_m)^2 to Y; else (a mix change) it is the current Y.
+                # Capped by the radial-path closed form (a jump across the softening).
+                y_now = 0.5 * (k_n * dp * dp + k_s * d_s * d_s)
+                r2 = min(d_max_old * d_max_old, dm2) / dm2
+                d_phi = min(
+                    0.5 * (1.0 + r2) * y_now * (dd - damage),
+                    dissipated_energy_density(dd, d_m0, d_mf, g_c)
+                    - dissipated_energy_density(damage, d_m0, d_mf, g_c),
                 )
                 damage = dd
     one_minus = 1.0 - damage

@@ -18,7 +18,7 @@ for an opening direction with cosines ``c = cos(mix)``, ``s = sin(mix)``::
 
 Checks per angle: the peak traction meets the quadratic criterion; the work of the
 traction to separation (trapezoidal rule on the kernel's forces, step
-``min(N/k_n, S/k_s) / 2000``) and the kernel's closed-form dissipation both equal
+``min(N/k_n, S/k_s) / 2000``) and the kernel's booked dissipation (``Y dD``) both equal
 ``G_c``; unloading from the middle of the softening branch follows the damaged
 secant ``(1 - D) K_eff`` and returns to zero traction at zero opening with the
 damage unchanged (to round-off, 1e-12). Once: compression to ``-10 N / k_n``
@@ -42,16 +42,15 @@ DEFAULT_MIX = (0.0, 30.0, 60.0, 90.0)
 
 
 @numba.njit(cache=True)
-def drive_opening_path(amplitudes, direction, params, length, stop_when_deleted):
-    """Drive one element through prescribed top-face translations ``a_k * direction``.
+def drive_opening_sequence(openings, params, length, stop_when_deleted):
+    """Drive one element through prescribed top-face translations, one per row.
 
     Parameters
     ----------
-    amplitudes : (n,) float64
-        Opening amplitudes ``a_k`` (mm), in order of application.
-    direction : (2,) float64
-        Unit opening direction in the element frame, ``(normal, tangential)`` (-).
-        The element lies on the x axis, so the frame is ``n = e_y``, ``t = e_x``.
+    openings : (n, 2) float64
+        Opening ``(normal, tangential)`` of each step (mm), in the element frame, in
+        order of application. The element lies on the x axis, so the frame is
+        ``n = e_y``, ``t = e_x``.
     params : float64 array
         Kernel parameters (``cohesive_forces``).
     length : float
@@ -68,11 +67,11 @@ def drive_opening_path(amplitudes, direction, params, length, stop_when_deleted)
     elastic : (m,) float64
         Recoverable energy returned by the kernel (mJ).
     dissipated : (m,) float64
-        Kernel's closed-form dissipated energy (mJ).
+        Kernel's booked dissipated energy (mJ).
     deleted : (m,) bool
         Deleted flag after each step. ``m <= n`` is the number of steps taken.
     """
-    n = amplitudes.shape[0]
+    n = openings.shape[0]
     thick = params[7]
     x = np.zeros((4, 2))
     x[1, 0] = length
@@ -89,16 +88,16 @@ def drive_opening_path(amplitudes, direction, params, length, stop_when_deleted)
     dissipated = np.zeros(n)
     gone = np.zeros(n, dtype=np.bool_)
     m = n
+    area = length * thick
     for k in range(n):
-        ux = amplitudes[k] * direction[1]
-        uy = amplitudes[k] * direction[0]
+        ux = openings[k, 1]
+        uy = openings[k, 0]
         x[2, 0] = length + ux
         x[2, 1] = uy
         x[3, 0] = ux
         x[3, 1] = uy
         force[:, :] = 0.0
         energy, _ = cohesive_forces(x, cohesive, deleted, history, dam, params, force, diss)
-        area = length * thick
         t_s[k] = -(force[2, 0] + force[3, 0]) / area
         t_n[k] = -(force[2, 1] + force[3, 1]) / area
         damage[k, 0] = dam[0, 0]
@@ -110,6 +109,17 @@ def drive_opening_path(amplitudes, direction, params, length, stop_when_deleted)
             m = k + 1
             break
     return t_n[:m], t_s[:m], damage[:m], elastic[:m], dissipated[:m], gone[:m]
+
+
+def drive_opening_path(amplitudes, direction, params, length, stop_when_deleted):
+    """Drive one element through openings ``a_k * direction`` (a radial path).
+
+    ``amplitudes`` (n,) mm, ``direction`` (2,) the unit ``(normal, tangential)``
+    opening direction; the rest and the returns as :func:`drive_opening_sequence`.
+    """
+    openings = np.outer(np.asarray(amplitudes, dtype=np.float64),
+                        np.asarray(direction, dtype=np.float64))
+    return drive_opening_sequence(openings, params, length, stop_when_deleted)
 
 
 def reference_law(mix_deg: float, k_n, k_s, N_max, S_max, G_n, G_s, eta) -> dict:
@@ -168,7 +178,7 @@ def _angle_checks(mix: float, law: dict, params: np.ndarray, step: float) -> lis
     separated = bool(gone[-1])
     work = _trapezoid_work(amplitudes[: t_n.size], t_n, t_s, direction) if separated else 0.0
     out.append(check(f"{tag} dissipated energy, work of traction (N/mm)", work, law["G_c"], 0.01))
-    out.append(check(f"{tag} dissipated energy, kernel closed form (N/mm)",
+    out.append(check(f"{tag} dissipated energy, kernel Y dD (N/mm)",
                      diss[-1] / area, law["G_c"], 0.01))
     a_sep = amplitudes[t_n.size - 1] if separated else np.inf
     out.append(check(f"{tag} final effective opening (mm)", a_sep, law["d_mf"],
