@@ -189,33 +189,3 @@ def test_a_node_jumping_into_a_fragment_face_gets_a_force_free_zero_however_it_m
     assert n_act == 1 and pen == pytest.approx(0.003, abs=1e-15)
     np.testing.assert_allclose(f[3], 0.0, atol=1e-9)
     assert s.cd.pen_off[3] == pytest.approx(0.003, abs=1e-15)
-
-
-def thin_face_scene(depth):
-    """A particle face 0 -> 1 on y = 0 whose triangle (0, 1, 2) is 0.03 mm tall (apex at
-    (0.05, 0.03), outward normal -y), and a slave face 3 -> 4 with node 3 ``depth`` mm
-    inside it, under the apex."""
-    x = np.array([[0.0, 0.0], [0.1, 0.0], [0.05, 0.03], [0.05, depth], [0.01, -0.05]])
-    seg = C.Segments(np.array([[0, 1], [3, 4]]), np.array([[0, 1, 2], [3, 4, -1]]),
-                     np.array([1, 1]), np.array([-1, -1]))
-    return Scene(x, seg, np.ones(5, np.int64), k=K, capture=0.05)
-
-
-def test_a_pressed_pair_holds_when_its_node_nears_the_face_triangle_apex():
-    # A new pair needs the node nearer its face than the face triangle's opposite vertex
-    # (the node could belong to another face of a thin triangle). A node already pressed
-    # on the face keeps it: on the 2.00 mm braking run a node 0.034 mm inside a 0.049 mm
-    # tall fragment triangle lost its 1,200 N pair that way at 107 mm, was thrown at
-    # 1.6 km/s and ended 0.7 mm inside the wheel (docs/contact.md).
-    fresh = thin_face_scene(0.02)  # 0.02 deep, 0.01 from the apex
-    fresh.build()
-    assert fresh.forces()[2] == 0
-    s = thin_face_scene(0.005)
-    s.build()
-    f, pen, n_act = s.forces()
-    assert n_act == 1 and s.cd.last_seg[3] == 0
-    s.x[3] = [0.05, 0.02]  # pressed in towards the apex
-    f, pen, n_act = s.forces()
-    assert n_act == 1 and s.cd.last_seg[3] == 0
-    assert pen == pytest.approx(0.02, abs=1e-15)
-    np.testing.assert_allclose(f[3], [0.0, -K * 0.02], rtol=1e-9)

@@ -155,7 +155,7 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
             & (over * over <= tol2 * l2)
             & ((over * over <= 1e-18 * l2) | (seg_class[s] == CLASS_RAIL)
                | (corner_side(seg_geom, s, px, py, dot > l2) >= 0.0))
-            & (((vx * vx + vy * vy) * l2 > cross * cross) | (s == kept))
+            & ((vx * vx + vy * vy) * l2 > cross * cross)
             & ((mx * ty - my * tx <= 0.0) | (seg_class[s] == CLASS_RAIL) | (s == kept))
             & (faces | (seg_class[s] == CLASS_RAIL))
             & ((rank > best_rank) | ((rank == best_rank) & (num * best_l2 < best_num * l2)))
