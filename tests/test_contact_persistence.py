@@ -189,3 +189,30 @@ def test_a_node_jumping_into_a_fragment_face_gets_a_force_free_zero_however_it_m
     assert n_act == 1 and pen == pytest.approx(0.003, abs=1e-15)
     np.testing.assert_allclose(f[3], 0.0, atol=1e-9)
     assert s.cd.pen_off[3] == pytest.approx(0.003, abs=1e-15)
+
+
+def test_a_loaded_pair_books_the_work_over_the_offset_it_takes():
+    """A pressed pair whose penetration jumps past the pick-up depth takes the jump as offset
+    (its force stays): its normal force did the work k pen (jump) over it, which no penalty
+    energy holds. It is booked as dissipation and counted in FMETA_OFFSET_WORK (on the full
+    0.71 mm braking run this was 243 of the 282 mJ the balance lost between 80 and 82.2 mm;
+    docs/contact.md). Trapezoidal on the force before and after: here both k 0.001."""
+    x, seg = face_and_corner(FACING)
+    x[3, 1] = 0.001 - 1e-4  # 0.0009 mm inside: picked up below the pick-up depth, loaded
+    s = Scene(x, seg, np.ones(5, np.int64), k=K, capture=0.02, pickup_depth=0.001,
+              mu_matrix=np.zeros((2, 2)))
+    s.build()
+    f, pen, n_act = s.forces()
+    assert n_act == 1 and s.cd.pen_off[3] == 0.0
+    np.testing.assert_allclose(f[3], [0.0, -K * 0.0009], rtol=1e-12)
+    assert s.energies[2] == 0.0 and s.cd.fmeta[C.FMETA_OFFSET_WORK] == 0.0
+    s.x[3, 1] = 0.0009 + 0.004  # a jump of 0.004 mm: offset, the force stays
+    f, pen, n_act = s.forces()
+    assert s.cd.pen_off[3] == pytest.approx(0.004, rel=1e-12)
+    np.testing.assert_allclose(f[3], [0.0, -K * 0.0009], rtol=1e-9)
+    w = K * 0.0009 * 0.004  # mJ
+    assert s.cd.fmeta[C.FMETA_OFFSET_WORK] == pytest.approx(w, rel=1e-9)
+    assert s.energies[2] == pytest.approx(w, rel=1e-9)
+    s.x[3, 1] = 0.0009 + 0.004 + 0.0005  # a gain below the pick-up depth: penalty, no booking
+    s.forces()
+    assert s.cd.fmeta[C.FMETA_OFFSET_WORK] == pytest.approx(w, rel=1e-9)

@@ -19,6 +19,7 @@ from sandrepro.contact.broad_phase import (
     FMETA_PEN_PARTICLE,
     FMETA_PEN_RAIL,
     FMETA_RADIUS,
+    FMETA_OFFSET_WORK,
     FMETA_RELEASED,
     FMETA_SIZE,
     META_FRESH,
@@ -65,7 +66,8 @@ from sandrepro.contact.wheel import wheel_contact_forces
 __all__ = [
     "CLASS_PARTICLE", "CLASS_RAIL", "FMETA_CELL", "FMETA_OFFSET_PARTICLE",
     "FMETA_OFFSET_RAIL", "FMETA_OVERLAP_PARTICLE", "FMETA_OVERLAP_RAIL",
-    "FMETA_PEN_PARTICLE", "FMETA_PEN_RAIL", "FMETA_RADIUS", "FMETA_RELEASED", "FMETA_SIZE",
+    "FMETA_OFFSET_WORK", "FMETA_PEN_PARTICLE", "FMETA_PEN_RAIL", "FMETA_RADIUS",
+    "FMETA_RELEASED", "FMETA_SIZE",
     "META_FRESH", "META_N_ACTIVE_SEG",
     "META_N_BUILDS", "META_N_CELLS", "META_N_PAIRS", "META_N_SLAVES", "META_N_TESTS",
     "META_SIZE", "ContactData", "Segments", "build_pairs",

@@ -50,7 +50,8 @@ FMETA_OVERLAP_PARTICLE = 5  # the same for fragment pairs, mm
 FMETA_RELEASED = 6  # penalty energy of pairs released before they opened, since the start, mJ
 FMETA_OFFSET_RAIL = 7  # largest force-free zero (hand-over, pick-up) of the last call, rail, mm
 FMETA_OFFSET_PARTICLE = 8  # the same for fragment pairs, mm
-FMETA_SIZE = 9
+FMETA_OFFSET_WORK = 9  # work of loaded pairs' normal forces over the offset they took, mJ
+FMETA_SIZE = 10
 
 
 @numba.njit(cache=True)

@@ -83,6 +83,7 @@ from sandrepro.contact.broad_phase import (
     FMETA_OVERLAP_RAIL,
     FMETA_PEN_PARTICLE,
     FMETA_PEN_RAIL,
+    FMETA_OFFSET_WORK,
     FMETA_RELEASED,
     META_FRESH,
     META_N_ACTIVE_SEG,
@@ -457,7 +458,10 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
         ``mu_matrix``. Updates ``slip_seg`` (N), ``last_pen`` (mm, -1 out of contact),
         ``last_seg`` (the master chosen, -1 none), ``pen_off`` (:func:`face_offset`),
         ``e_pen_last`` (mJ; a pair lost while pressed
-        adds it to ``fmeta[FMETA_RELEASED]`` and to the dissipation), ``kt_used``
+        adds it to ``fmeta[FMETA_RELEASED]`` and to the dissipation; a pair that keeps its
+        segment and takes part of its penetration gain as offset adds the work of its
+        normal force over that part, trapezoidal, to ``fmeta[FMETA_OFFSET_WORK]`` and to the
+        dissipation), ``kt_used``
         (:func:`carry_stick_history`)
         and the deepest penetration, overlap beyond the pair's force-free zero
         (:func:`overlap_depth` less ``pen_off``) and zero of the call, across classes and
@@ -493,6 +497,7 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
     last_seg = cd.last_seg
     e_pen_last = cd.e_pen_last
     e_released = 0.0
+    e_offset = 0.0
     first_call = cd.meta[META_FRESH] == 1
     pickup_depth = cd.pickup_depth
     capi2, damping_ratio = cd.capture * cd.capture, cd.contact_damping
@@ -528,8 +533,17 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
         approach = 0.0  # fragment faces: the whole jump (docs/contact.md says why)
         if seg_class[s] == CLASS_RAIL:
             approach = approach_depth(v, dt, i, a, b, frame[5], frame[2], -frame[1])
+        off_old = pen_off[i] if last_pen[i] >= 0.0 else 0.0
         off = face_offset(pen_off, i, pen, last_pen[i], approach, first_call and seg_fresh[s],
                           k_scale[i] < 1.0, pickup_depth)
+        if off > off_old and s == last_seg[i]:
+            # a loaded pair that takes part of its penetration gain as offset: its normal
+            # force worked over that gain and no penalty energy holds it (the pick-up device
+            # dissipates it): booked by the trapezoidal rule on the force before and after
+            w_off = 0.5 * kn_i * (max(last_pen[i] - off_old, 0.0) + max(pen - off, 0.0)) * (
+                off - off_old)
+            d_fric += w_off
+            e_offset += w_off
         pen_off[i] = off
         last_pen[i] = pen
         last_seg[i] = s
@@ -555,6 +569,7 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
     cd.fmeta[FMETA_OFFSET_RAIL] = deepest[4]
     cd.fmeta[FMETA_OFFSET_PARTICLE] = deepest[5]
     cd.fmeta[FMETA_RELEASED] += e_released
+    cd.fmeta[FMETA_OFFSET_WORK] += e_offset
     return max_pen, n_active, e_pen, e_stick, d_fric
 
 

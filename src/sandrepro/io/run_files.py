@@ -48,10 +48,13 @@ HISTORY_UNITS = {
     "E_fracture": ("mJ", "fracture energy dissipated"),
     "E_viscous": ("mJ", "bulk-viscosity dissipation"),
     "E_contact": ("mJ", "penalty and stick energy stored in contact"),
-    "E_friction": ("mJ", "friction and contact-damping dissipation and E_contact_release, "
+    "E_friction": ("mJ", "friction and contact-damping dissipation, E_contact_release and "
+                   "E_contact_offset, "
                    "less the work of the node-to-segment moment couple"),
     "E_contact_release": ("mJ", "penalty energy of node-to-segment pairs lost while still "
                           "pressed (part of E_friction)"),
+    "E_contact_offset": ("mJ", "work of loaded node-to-segment pairs' normal forces over the "
+                         "penetration taken as force-free offset (part of E_friction)"),
     "E_damping": ("mJ", "preload damping dissipation"),
     "W_external": ("mJ", "work of the wheel drive and load"),
     "energy_balance_error": ("1", "relative energy balance error"),

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sandrepro.contact.broad_phase import FMETA_RELEASED
+from sandrepro.contact.broad_phase import FMETA_OFFSET_WORK, FMETA_RELEASED
 from sandrepro.solver.state import ACC_E_COH, ACC_E_STRAIN, ACC_E_VISC, State
 from sandrepro.solver.wheel_contact import (
     W_DAMP,
@@ -47,8 +47,10 @@ def energies(setup: WheelRailSetup, st: State, ws: np.ndarray) -> dict:
     motion; ``W_external`` is the work of the agents that drive the wheel (x and
     rotation) and of the load. Balance: ``E_kin + E_strain + E_coh + E_contact +
     E_frac + E_visc + E_friction + E_damping - W_ext = 0``. ``E_contact_release``, the
-    penalty energy of node-to-segment pairs lost while still pressed, is a part of
-    ``E_friction`` (reported apart, not added again).
+    penalty energy of node-to-segment pairs lost while still pressed, and
+    ``E_contact_offset``, the work of loaded pairs' normal forces over the penetration the
+    pick-up device took as offset, are parts of ``E_friction`` (reported apart, not added
+    again).
     """
     sv = setup.solver
     acc = st.acc
@@ -68,6 +70,7 @@ def energies(setup: WheelRailSetup, st: State, ws: np.ndarray) -> dict:
         "E_contact": float(ws[W_E_PEN] + ws[W_E_STICK]),
         "E_friction": float(ws[W_FRICTION]),
         "E_contact_release": float(setup.cd.fmeta[FMETA_RELEASED]),
+        "E_contact_offset": float(setup.cd.fmeta[FMETA_OFFSET_WORK]),
         "E_damping": float(ws[W_DAMP]),
         "W_external": float(ws[W_WORK]),
     }
