@@ -165,6 +165,7 @@ def write_run(spec: RunSpec, path: Path, n_time: int = 600, seed: int = 0) -> Pa
         "E_viscous": 0.01 * x,
         "E_contact": 0.001 * x,
         "E_friction": 0.05 * x,
+        "E_contact_offset": 0.011 * x,
         "W_external": 11.0 + 1.1 * x,
         "energy_balance_error": spec.energy_error * x / TRAVEL,
         "kinetic_to_internal": spec.kinetic_ratio + 0 * x,

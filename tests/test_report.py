@@ -85,6 +85,10 @@ def test_diagnostics_table_from_the_runs(tmp_path):
     assert md.count("| size |") == 7 and md.count("| number |") == 6
     # the overlap a pair takes as its zero (hand-over, pick-up) has columns of its own
     assert "| max hand-over zero rail (mm) | hand-over zero fragment (mm) |" in md
+    # the pick-up device's work over the external work at the end: 1.21 / 132 mJ in the
+    # synthetic run (0.011 x over 11 + 1.1 x at x = 110 mm)
+    assert "pick-up work / external work (end)" in md
+    assert f"| {0.011 * 110 / (11 + 1.1 * 110):.3g} |" in row
 
 
 def _png(path: Path, payload: bytes) -> Path:

@@ -165,7 +165,8 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
     the travel with KE/IE above :data:`QUASI_STATIC_KE_IE`, max penetration
     into the wheel, particle-rail and fragment-fragment, max overlap particle-rail and
     fragment-fragment beyond the pairs' force-free zeros and the largest of those zeros
-    (the overlap taken at hand-overs and pick-ups, mm),
+    (the overlap taken at hand-overs and pick-ups, mm), the work the pick-up device took
+    (``E_contact_offset``) over the external work at the end,
     travel reached (mm), final fragments, final deleted share, the particle nodes that
     passed through the rail or left the model, wall time (s)."""
     rows = []
@@ -187,6 +188,8 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
                 _g(_max(ds, "max_overlap_fragment", i)),
                 _g(_max(ds, "max_contact_offset_rail", i)),
                 _g(_max(ds, "max_contact_offset_fragment", i)),
+                _g(_last(ds, "E_contact_offset", i) / _last(ds, "W_external", i)
+                   if "E_contact_offset" in ds else float("nan")),
                 _g(float(ds["reached_mm"].values[i]) if "reached_mm" in ds else float("nan"), 4),
                 _g(float(ds["n_fragments_total"].values[i])
                    if "n_fragments_total" in ds else float("nan"), 4),
@@ -207,7 +210,7 @@ def diagnostics_table(datasets: Mapping) -> str:
                      "max penetration wheel (mm)", "rail (mm)",
                      "fragment (mm)", "max overlap rail (mm)", "overlap fragment (mm)",
                      "max hand-over zero rail (mm)", "hand-over zero fragment (mm)",
-                     "travel reached (mm)", "fragments (end)",
+                     "pick-up work / external work (end)", "travel reached (mm)", "fragments (end)",
                      "deleted share (end)", "escaped particle nodes (end)",
                      "wall time (s)"], rows)
 
