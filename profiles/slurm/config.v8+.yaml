@@ -19,4 +19,4 @@ set-resources:
   simulate:
     runtime: 240
     mem_mb: 8000
-    cpus_per_task: 2
+    cpus_per_task: 1   # the rule runs one numba thread (workflow/rules/simulate.smk)
