@@ -159,6 +159,8 @@ def write_run(spec: RunSpec, path: Path, n_time: int = 600, seed: int = 0) -> Pa
         "mu_per_fragment": mu / n_frag,
         "fraction_deleted": fd,
         "E_kinetic": spec.kinetic_ratio * e_int,
+        "E_kinetic_particle": 0.25 * spec.kinetic_ratio * e_int,  # of the nodes' kinetic energy
+        "E_kinetic_rail": 0.75 * spec.kinetic_ratio * e_int,
         "E_strain": e_int,
         "E_cohesive": 0.1 * fd,
         "E_fracture": 0.2 * fd,

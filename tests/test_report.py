@@ -78,10 +78,12 @@ def test_diagnostics_table_from_the_runs(tmp_path):
     md, _ = _build(specs, tmp_path)
     row = next(line for line in md.splitlines() if "| size_1.00mm_braking |" in line)
     assert "| 0.0371 |" in row and "| 987 |" in row
-    # KE/IE 0.08 all along: max, median, and the whole travel above the 0.05 bound
-    assert "| 0.08 | 0.08 | 1 |" in row
+    # KE/IE 0.08 all along: max, median, the whole travel above the 0.05 bound, and the
+    # particle's share of the nodes' kinetic energy where KE/IE is largest (0.25 by design)
+    assert "| 0.08 | 0.08 | 1 | 0.25 |" in row
+    assert "| particle share of KE at max KE/IE |" in md
     other = next(line for line in md.splitlines() if "| size_1.00mm_traction |" in line)
-    assert "| 0.02 | 0.02 | 0 |" in other
+    assert "| 0.02 | 0.02 | 0 | 0.25 |" in other
     assert md.count("| size |") == 7 and md.count("| number |") == 6
     # the overlap a pair takes as its zero (hand-over, pick-up) has columns of its own
     assert "| max hand-over zero rail (mm) | hand-over zero fragment (mm) |" in md

@@ -43,7 +43,7 @@ STACKED_HISTORIES = (
     "max_penetration", "max_penetration_wheel", "max_penetration_rail",
     "max_penetration_fragment", "max_overlap_rail", "max_overlap_fragment",
     "max_contact_offset_rail", "max_contact_offset_fragment", "E_kinetic_particle",
-    "E_contact_offset",
+    "E_contact_offset", "E_kinetic_rail",
 )
 
 #: Derived here, not in the run file: the paper's normalisation (section 3.2, "divided by the

@@ -155,6 +155,21 @@ def _share_above(ds, var: str, i: int, limit: float) -> float:
     return float(np.mean(v > limit)) if v.size else float("nan")
 
 
+def _particle_kinetic_share(ds, i: int) -> float:
+    """Case ``i``: the particle's share of the nodes' kinetic energy (particle and rail) at
+    the row where KE/IE is largest (nan without those histories): in braking the rail's
+    elastic waves, not the particle, carry the kinetic energy there (docs/contact.md)."""
+    if not all(v in ds for v in ("kinetic_to_internal", "E_kinetic_particle", "E_kinetic_rail")):
+        return float("nan")
+    ratio = np.asarray(ds["kinetic_to_internal"].values[i], dtype=float)
+    if not np.isfinite(ratio).any():
+        return float("nan")
+    row = int(np.nanargmax(ratio))
+    ke_p = float(ds["E_kinetic_particle"].values[i][row])
+    ke_total = ke_p + float(ds["E_kinetic_rail"].values[i][row])
+    return ke_p / ke_total if ke_total > 0 else float("nan")
+
+
 def _last(ds, var: str, i: int) -> float:
     v = _finite(ds, var, i)
     return float(v[-1]) if v.size else float("nan")
@@ -162,7 +177,8 @@ def _last(ds, var: str, i: int) -> float:
 
 def diagnostics_rows(datasets: Mapping) -> list[tuple]:
     """Per case: study, case, max |energy error|, max and median KE/IE, the share of
-    the travel with KE/IE above :data:`QUASI_STATIC_KE_IE`, max penetration
+    the travel with KE/IE above :data:`QUASI_STATIC_KE_IE`, the particle's share of the
+    kinetic energy where KE/IE is largest, max penetration
     into the wheel, particle-rail and fragment-fragment, max overlap particle-rail and
     fragment-fragment beyond the pairs' force-free zeros and the largest of those zeros
     (the overlap taken at hand-overs and pick-ups, mm), the work the pick-up device took
@@ -181,6 +197,7 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
                 _g(_max(ds, "kinetic_to_internal", i)),
                 _g(_median(ds, "kinetic_to_internal", i)),
                 _g(_share_above(ds, "kinetic_to_internal", i, QUASI_STATIC_KE_IE)),
+                _g(_particle_kinetic_share(ds, i)),
                 _g(_max(ds, "max_penetration_wheel", i)),
                 _g(_max(ds, "max_penetration_rail", i)),
                 _g(_max(ds, "max_penetration_fragment", i)),
@@ -207,6 +224,7 @@ def diagnostics_table(datasets: Mapping) -> str:
         return "No run datasets."
     return md_table(["study", "case", "max energy error (-)", "max KE/IE (-)",
                      "median KE/IE (-)", f"travel share KE/IE > {QUASI_STATIC_KE_IE:g}",
+                     "particle share of KE at max KE/IE",
                      "max penetration wheel (mm)", "rail (mm)",
                      "fragment (mm)", "max overlap rail (mm)", "overlap fragment (mm)",
                      "max hand-over zero rail (mm)", "hand-over zero fragment (mm)",
