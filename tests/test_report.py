@@ -373,3 +373,18 @@ def test_windowed_mean_averages_over_the_window():
     y = np.zeros_like(x)
     y[7] = 1.0
     assert claims.windowed_mean(x, y, 0.2)[7] == pytest.approx(1.0 / 3.0, rel=1e-12)
+
+
+def test_particle_kinetic_share_is_taken_at_the_row_of_largest_ke_ie():
+    # two cases over four rows; KE/IE peaks at row 2 (case 0) and row 1 (case 1), where the
+    # particle holds 1 of 4 and 9 of 10 mJ; elsewhere its share is 0.5; NaN rows (a run
+    # that stopped) do not count
+    ds = xr.Dataset({
+        "kinetic_to_internal": (("case", "time"), [[0.01, 0.02, 0.09, 0.03],
+                                                   [0.01, 0.07, 0.02, np.nan]]),
+        "E_kinetic_particle": (("case", "time"), [[1.0, 1.0, 1.0, 1.0], [1.0, 9.0, 1.0, np.nan]]),
+        "E_kinetic_rail": (("case", "time"), [[1.0, 1.0, 3.0, 1.0], [1.0, 1.0, 1.0, np.nan]]),
+    })
+    assert report._particle_kinetic_share(ds, 0) == pytest.approx(0.25, rel=1e-12)
+    assert report._particle_kinetic_share(ds, 1) == pytest.approx(0.9, rel=1e-12)
+    assert np.isnan(report._particle_kinetic_share(ds.drop_vars("E_kinetic_rail"), 0))
