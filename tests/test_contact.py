@@ -864,7 +864,7 @@ def test_overlap_is_the_depth_inside_the_master_triangle(node, away, overlap):
 @pytest.mark.parametrize("factor", [0.01, 0.5, 4.0])
 def test_stick_history_gains_no_energy_when_the_stick_stiffness_changes(factor):
     """A block stuck on a particle face with a stick force; then its stick stiffness changes
-    (the hand-over softening k_scale, or another master class) with nothing moving: the
+    (another class-pair factor, or another master class) with nothing moving: the
     stick energy never grows, and stored plus booked energy is what the spring held (a
     softer spring keeps the energy with a scaled force, a stiffer one keeps the force and
     its lost energy is booked as dissipated)."""
@@ -882,7 +882,7 @@ def test_stick_history_gains_no_energy_when_the_stick_stiffness_changes(factor):
     f_before = f[2:, 0].copy()
     np.testing.assert_allclose(np.abs(f_before), 3 * kt * 1e-4, rtol=1e-9)  # sticking
     assert held == pytest.approx(2 * (3 * kt * 1e-4) ** 2 / (2 * kt), rel=1e-9)
-    s.cd.k_scale[:] = factor  # same-class pair: the stick stiffness becomes factor * kt
+    s.cd.k_class[1, 1] = factor  # same-class pair: the stick stiffness becomes factor * kt
     f, pen, n_act = s.forces(v=np.zeros_like(s.x), dt=dt)
     e_stick, d_fric = s.energies[1], s.energies[2]
     assert d_fric >= -1e-15

@@ -3,10 +3,11 @@
 Units: mm, N, MPa, t, s. A small particle patch (insert_cohesive on a 0.5 mm disc mesh)
 with one interior element pressed shut by ``delta``; it is deleted while the rest of
 the patch stays glued. The two faces must contact at once (direct-glue exclusion,
-not whole glue groups) and, with the soft hand-over penalty of
-``wheel_rail.refresh_surfaces``, the two passes together must give the element's
-compressive nodal force ``k_n w delta`` back, with the compression energy booked as
-handed over (``wheel_rail.hand_over_compression``), not dissipated.
+not whole glue groups) and, with the hand-over of ``wheel_rail.refresh_surfaces``, the
+two passes together must give the element's compressive nodal force ``k_n w delta`` back,
+at the faces' full penalty from then on; the compression energy is booked as handed over
+(``wheel_rail.hand_over_compression``) and what the stiffer pairs do not store as
+dissipated by the hand-over (``E_contact_offset``).
 """
 
 from __future__ import annotations
@@ -52,11 +53,11 @@ def patch_contact(mesh, x):
     return cd
 
 
-def contact_force(cd, x):
+def contact_force(cd, x, with_dissipation=False):
     f = np.zeros_like(x)
-    pen, n, _, e_pen, _, _ = C.segment_contact_step(
+    pen, n, _, e_pen, _, d_fric = C.segment_contact_step(
         x, np.zeros_like(x), 1e-9, cd, True, f, np.ones(x.shape[0]))
-    return f, pen, n, e_pen
+    return (f, pen, n, e_pen, d_fric) if with_dissipation else (f, pen, n, e_pen)
 
 
 @pytest.mark.parametrize("delta", [2e-4, 1e-3])
@@ -82,7 +83,7 @@ def test_face_deleted_under_compression_keeps_its_load_and_energy(delta):
                                                  dissipated, K_N, 1.0)
     assert handed == pytest.approx(e_coh, rel=1e-9) and dissipated[e] == pytest.approx(0.0)
     wheel_contact.refresh_surfaces(x, mesh.cohesive, deleted, cd, K_N, 1.0)
-    f, pen, n, e_pen = contact_force(cd, x)
+    f, pen, n, e_pen, d_hand = contact_force(cd, x, with_dissipation=True)
     assert n == 4 and pen == pytest.approx(delta, rel=1e-6)  # two node pairs, two passes
     # the top face's node pair (c[2], c[3]) gets the element's compression k_n w delta
     t = x[c[1]] - x[c[0]]
@@ -90,9 +91,39 @@ def test_face_deleted_under_compression_keeps_its_load_and_energy(delta):
     for i in (c[2], c[3]):
         assert f[i] @ normal == pytest.approx(K_N * w * delta, rel=1e-6)
     assert abs(f.sum(0)).max() <= 1e-12 * np.abs(f).sum()
-    # the penalty stores what the element held (no energy jump at the hand-over)
-    assert e_pen == pytest.approx(e_coh, rel=1e-6)
-    # once a node is out of contact its full penalty is back
-    xo = mesh.nodes.copy()
-    contact_force(cd, xo)
-    assert np.all(cd.k_scale == 1.0)
+    # each pair carries that force at its full penalty, from a zero short of the overlap:
+    # it stores f^2 / (2 k) and the rest of what the element held is booked as dissipated
+    kfull = np.array([cd.k_seg[i] for i in c])
+    f_pass = 0.5 * K_N * w * delta
+    assert e_pen == pytest.approx(np.sum(f_pass**2 / (2 * kfull)), rel=1e-6)
+    assert e_pen + d_hand == pytest.approx(e_coh, rel=1e-6)
+    assert cd.fmeta[C.FMETA_OFFSET_WORK] == pytest.approx(d_hand, rel=1e-12)
+    np.testing.assert_allclose(cd.pen_off[c], delta - f_pass / kfull, rtol=1e-6)
+    assert np.all(cd.k_scale == 1.0)  # the element's softer share is gone after one call
+
+
+def test_handed_over_pair_meets_its_full_penalty_under_more_compression():
+    """After the hand-over, pressing the faces further by ``dd`` raises each pass's force by
+    its full penalty times ``dd`` (the element's share, k_n w / 2, is about half of it on
+    this mesh; on the 0.71 mm particle, 1/20: a pair kept at that share sank
+    0.016 mm into a fragment under 26 N on the 0.71 mm particle)."""
+    delta, dd = 1e-3, 5e-4
+    mesh, x, e = patch_with_pressed_face(delta)
+    cd = patch_contact(mesh, x)
+    deleted = np.zeros(mesh.n_cohesive, np.bool_)
+    deleted[e] = True
+    wheel_contact.refresh_surfaces(x, mesh.cohesive, deleted, cd, K_N, 1.0)
+    c = mesh.cohesive[e]
+    top = mesh.cohesive_triangles[e, 1]
+    t = x[c[1]] - x[c[0]]
+    normal = np.array([-t[1], t[0]]) / np.linalg.norm(t)
+    f0, *_ = contact_force(cd, x)
+    x2 = x.copy()
+    x2[mesh.triangles[top]] -= dd * normal
+    f1, pen, n, _ = contact_force(cd, x2)
+    assert n == 4 and pen == pytest.approx(delta + dd, rel=1e-6)
+    # two passes: the node's own pair and its opposite node's pair on the node's face
+    # (COH2D4 order, face 1-2 on face 4-3: c[1] faces c[2], c[0] faces c[3])
+    for i, j in ((c[2], c[1]), (c[3], c[0])):
+        assert (f1[i] - f0[i]) @ normal == pytest.approx((cd.k_seg[i] + cd.k_seg[j]) * dd,
+                                                         rel=1e-6)

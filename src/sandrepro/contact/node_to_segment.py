@@ -51,8 +51,10 @@ once, even while their vertices are still glued round the vertex fans.
 * A node without a free face (``k_seg`` 0: a copy of a particle node inside the body or
   behind a neighbour's face) takes rail segments only.
 * Force-free offsets only where a face first appears: the nodes of a cohesive element
-  deleted under compression hand its compression over through the stiffness ``k_scale``
-  (:func:`sandrepro.solver.wheel_contact.refresh_surfaces`); any other node that the first
+  deleted under compression hand its compression over (the element's share ``k_scale``
+  of the penalty, :func:`sandrepro.solver.wheel_contact.refresh_surfaces`, gives the
+  force at the first call; the pair then carries that force at its full penalty from the
+  zero :func:`hand_over_zero`, and ``k_scale`` is 1 again); any other node that the first
   call after the deletion finds inside one of the new faces (``seg_fresh``, the closure of
   the compressed cohesive layers, up to ``t / k_n``) takes that penetration as its pair's
   zero (``pen_off``), which shrinks as the node moves out (``min(offset, pen)``, applied
@@ -246,6 +248,25 @@ def face_offset(pen_off, i, pen, last, approach, fresh_face, handed_over, pickup
 
 
 @numba.njit(cache=True, inline="always")
+def hand_over_zero(kn_soft, kn_full, pen, off):
+    """Zero (mm) of a handed-over pair at its full penalty, and the energy it gives up (mJ).
+
+    A node of a cohesive element deleted under compression takes over the element's
+    compression at its node pair: the force ``f = kn_soft (pen - off)`` (N; ``kn_soft`` is
+    the element's share, :func:`sandrepro.solver.wheel_contact.refresh_surfaces`). Its pair
+    carries that force at the full penalty ``kn_full`` (N/mm) from the zero
+    ``pen - f / kn_full``: the force is continuous, and any further compression meets the
+    full penalty (a pair kept at the element's stiffness, 1/20 of the penalty, sank
+    0.016 mm into a fragment under 26 N). The penalty energy falls from ``f (pen - off) / 2``
+    to ``f^2 / (2 kn_full)``; the difference is returned, booked as dissipated by the
+    caller.
+    """
+    depth = max(pen - off, 0.0)
+    f = kn_soft * depth
+    return pen - f / kn_full, 0.5 * f * (depth - f / kn_full)
+
+
+@numba.njit(cache=True, inline="always")
 def approach_depth(v, dt, i, a, b, xi, nx, ny):
     """How far slave ``i`` moved into the line of segment ``a -> b`` in the step, mm.
 
@@ -292,8 +313,9 @@ def pair_stiffness(k_class, node_class, seg_class, k_scale, k_seg, kt_seg, k_mas
     class (the rail) at least its wheel penalty ``k_node[i]``, free face or not; at most the
     penalty of either master node, ``k_master[a]`` and ``k_master[b]`` (LS-DYNA's rule, the
     smaller of slave and master: a stiff rail node pressing a light fragment face must not
-    outrun the increment on the fragment's side); between faces of one body class, times the
-    hand-over softening ``k_scale[i]``. The stick stiffness takes the same factors.
+    outrun the increment on the fragment's side); between faces of one body class, times
+    ``k_scale[i]`` (below 1 only at the first call of a hand-over, :func:`hand_over_zero`).
+    The stick stiffness takes the same factors.
     """
     scale = k_class[node_class[i], seg_class[s]]
     if node_class[i] == seg_class[s]:
@@ -544,6 +566,18 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
                 off - off_old)
             d_fric += w_off
             e_offset += w_off
+        if k_scale[i] < 1.0:
+            # the first call of a node of a cohesive element deleted under compression:
+            # on a face of its own body its pair takes the element's compression, then its
+            # full penalty from the zero that keeps that force (:func:`hand_over_zero`)
+            k_scale[i] = 1.0
+            if node_class[i] == seg_class[s]:
+                kn_soft = kn_i
+                kn_i, kt_i = pair_stiffness(k_class, node_class, seg_class, k_scale, k_seg,
+                                            kt_seg, k_master, k_node, i, s, a, b)
+                off, w_hand = hand_over_zero(kn_soft, kn_i, pen, off)
+                d_fric += w_hand
+                e_offset += w_hand
         pen_off[i] = off
         last_pen[i] = pen
         last_seg[i] = s

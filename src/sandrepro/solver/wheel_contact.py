@@ -84,12 +84,14 @@ def refresh_surfaces(x, coh_conn, deleted, cd, k_n=0.0, thickness=1.0):
     """After deletions: activate the exposed faces, regroup glued nodes, update penalties.
 
     The node copies of a cohesive element deleted now (``deleted`` but still alive
-    in ``cd.coh_alive``) get a soft node-to-segment penalty: each of the two passes
-    carries ``k_n w / 2`` (``w`` = half the element's length times the thickness),
-    so that the two passes together take over exactly the compression the element
-    carried at its node pair (``k_n w``). ``cd.k_scale`` holds that reduction
-    (``<= 1``); the contact kernel restores it to 1 as soon as the node is out of
-    contact, where a change of stiffness does no work. ``k_n <= 0`` takes
+    in ``cd.coh_alive``) take over its compression: at the next contact call each of
+    the two passes carries ``k_n w / 2`` times its penetration (``w`` = half the
+    element's length times the thickness), so that the two passes together give back
+    exactly the compression the element carried at its node pair (``k_n w``).
+    ``cd.k_scale`` holds that share of the penalty (``<= 1``) for that one call; the
+    contact kernel then carries the same force at the full penalty from a zero
+    (:func:`sandrepro.contact.node_to_segment.hand_over_zero`) and sets ``k_scale``
+    back to 1. ``k_n <= 0`` takes
     ``cd.coef_seg`` for ``k_n``. The faces of the elements deleted now are marked in
     ``cd.seg_fresh`` for the next contact call (:func:`sandrepro.contact.node_to_segment.
     face_offset`).
