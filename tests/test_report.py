@@ -89,7 +89,7 @@ def test_diagnostics_table_from_the_runs(tmp_path):
     assert "| max hand-over zero rail (mm) | hand-over zero fragment (mm) |" in md
     # the pick-up device's work over the external work at the end: 1.21 / 132 mJ in the
     # synthetic run (0.011 x over 11 + 1.1 x at x = 110 mm)
-    assert "pick-up work / external work (end)" in md
+    assert "offset work (pick-ups, hand-overs) / external work (end)" in md
     assert f"| {0.011 * 110 / (11 + 1.1 * 110):.3g} |" in row
 
 

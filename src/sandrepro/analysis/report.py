@@ -181,8 +181,8 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
     kinetic energy where KE/IE is largest, max penetration
     into the wheel, particle-rail and fragment-fragment, max overlap particle-rail and
     fragment-fragment beyond the pairs' force-free zeros and the largest of those zeros
-    (the overlap taken at hand-overs and pick-ups, mm), the work the pick-up device took
-    (``E_contact_offset``) over the external work at the end,
+    (the overlap taken at hand-overs and pick-ups, mm), the work those zeros took
+    (``E_contact_offset``: pick-ups and hand-overs) over the external work at the end,
     travel reached (mm), final fragments, final deleted share, the particle nodes that
     passed through the rail or left the model, wall time (s)."""
     rows = []
@@ -228,7 +228,8 @@ def diagnostics_table(datasets: Mapping) -> str:
                      "max penetration wheel (mm)", "rail (mm)",
                      "fragment (mm)", "max overlap rail (mm)", "overlap fragment (mm)",
                      "max hand-over zero rail (mm)", "hand-over zero fragment (mm)",
-                     "pick-up work / external work (end)", "travel reached (mm)", "fragments (end)",
+                     "offset work (pick-ups, hand-overs) / external work (end)",
+                     "travel reached (mm)", "fragments (end)",
                      "deleted share (end)", "escaped particle nodes (end)",
                      "wall time (s)"], rows)
 
