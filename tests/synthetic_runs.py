@@ -84,6 +84,7 @@ class RunSpec:
     kinetic_ratio: float = 0.02
     penetration: float = 0.002
     wall_time_s: float = 123.0
+    nodes_out: tuple[int, int] = (0, 0)  # particle nodes in the rail, off the model (end)
 
     @property
     def name(self) -> str:
@@ -219,6 +220,9 @@ def write_run(spec: RunSpec, path: Path, n_time: int = 600, seed: int = 0) -> Pa
         "git_commit": "0123abc",
         "config_hash": "cafe0001",
         "wall_time_s": spec.wall_time_s,
+        "escaped_particle_nodes": sum(spec.nodes_out),
+        "particle_nodes_in_rail": spec.nodes_out[0],
+        "particle_nodes_off_model": spec.nodes_out[1],
     })
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

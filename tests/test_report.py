@@ -73,11 +73,15 @@ def test_report_renders_partly_and_counts_it(tmp_path):
 
 
 def test_diagnostics_table_from_the_runs(tmp_path):
-    specs = [dataclasses.replace(s, energy_error=0.0371, wall_time_s=987.0, kinetic_ratio=0.08)
+    specs = [dataclasses.replace(s, energy_error=0.0371, wall_time_s=987.0, kinetic_ratio=0.08,
+                                 nodes_out=(3, 17))
              if s.name == "size_1.00mm_braking" else s for s in paper_like_specs()]
     md, _ = _build(specs, tmp_path)
     row = next(line for line in md.splitlines() if "| size_1.00mm_braking |" in line)
     assert "| 0.0371 |" in row and "| 987 |" in row
+    # particle nodes through the rail and thrown off the model, apart, before the wall time
+    assert "| particle nodes in the rail (end) | particle nodes off the model (end) |" in md
+    assert "| 3 | 17 | 987 |" in row
     # KE/IE 0.08 all along: max, median, the whole travel above the 0.05 bound, and the
     # particle's share of the nodes' kinetic energy where KE/IE is largest (0.25 by design)
     assert "| 0.08 | 0.08 | 1 | 0.25 |" in row

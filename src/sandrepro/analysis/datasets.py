@@ -77,7 +77,11 @@ CASE_ATTRIBUTES: dict[str, tuple[str, str]] = {
     "wheel_load_N": ("N", "wheel load N of mu = F_x / N"),
     "wall_time_s": ("s", "wall time of the run"),
     "escaped_particle_nodes": ("1", "particle nodes that ended beyond the rail's top row or "
-                               "outside the model (passed through the rail)"),
+                               "outside the model (the sum of the next two)"),
+    "particle_nodes_in_rail": ("1", "particle nodes that ended beyond the rail's top row "
+                               "(passed through the rail)"),
+    "particle_nodes_off_model": ("1", "particle nodes that ended outside the model's box "
+                                 "(thrown past a rail end)"),
 }
 
 #: Per-case provenance strings taken from the run file's global attributes.

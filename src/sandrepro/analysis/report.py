@@ -170,6 +170,12 @@ def _particle_kinetic_share(ds, i: int) -> float:
     return ke_p / ke_total if ke_total > 0 else float("nan")
 
 
+def _case_number(ds, var: str, i: int) -> float:
+    """Case ``i``'s scalar ``var`` of the study dataset (stacked from the run files' global
+    attributes), NaN where the dataset has none (a run file of an older version)."""
+    return float(ds[var].values[i]) if var in ds else float("nan")
+
+
 def _last(ds, var: str, i: int) -> float:
     v = _finite(ds, var, i)
     return float(v[-1]) if v.size else float("nan")
@@ -184,7 +190,7 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
     (the overlap taken at hand-overs and pick-ups, mm), the work those zeros took
     (``E_contact_offset``: pick-ups and hand-overs) over the external work at the end,
     travel reached (mm), final fragments, final deleted share, the particle nodes that
-    passed through the rail or left the model, wall time (s)."""
+    passed through the rail and those that left the model, wall time (s)."""
     rows = []
     for study in sorted(datasets):
         ds = datasets[study]
@@ -211,8 +217,8 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
                 _g(float(ds["n_fragments_total"].values[i])
                    if "n_fragments_total" in ds else float("nan"), 4),
                 _g(_last(ds, "fraction_deleted", i)),
-                _g(float(ds["escaped_particle_nodes"].values[i])
-                   if "escaped_particle_nodes" in ds else float("nan"), 4),
+                _g(_case_number(ds, "particle_nodes_in_rail", i), 4),
+                _g(_case_number(ds, "particle_nodes_off_model", i), 4),
                 _g(float(ds["wall_time_s"].values[i]) if "wall_time_s" in ds else float("nan")),
             ))
     return rows
@@ -230,7 +236,8 @@ def diagnostics_table(datasets: Mapping) -> str:
                      "max hand-over zero rail (mm)", "hand-over zero fragment (mm)",
                      "offset work (pick-ups, hand-overs) / external work (end)",
                      "travel reached (mm)", "fragments (end)",
-                     "deleted share (end)", "escaped particle nodes (end)",
+                     "deleted share (end)", "particle nodes in the rail (end)",
+                     "particle nodes off the model (end)",
                      "wall time (s)"], rows)
 
 

@@ -152,18 +152,26 @@ def snapshot(setup: WheelRailSetup, st: State, ws: np.ndarray) -> dict:
 
 
 def escaped_particle_nodes(setup: WheelRailSetup, st: State, margin: float = 1.0) -> int:
-    """Particle nodes that passed through the rail or left the model (a contact defect).
+    """Particle nodes in the rail or off the model: the sum of :func:`particle_nodes_out`."""
+    return sum(particle_nodes_out(setup, st, margin))
 
-    Counted: a particle node outside the model's box (beyond either end of the rail or
-    below its encastre bottom by more than ``margin`` mm) or inside a rail triangle that
-    has no node on the rail's top surface (deeper than the top row, where no contact pair
-    holds it: the node-to-segment contact only knows the top surface). A node pressed into
-    the top row within the capture depth is not counted.
+
+def particle_nodes_out(setup: WheelRailSetup, st: State,
+                       margin: float = 1.0) -> tuple[int, int]:
+    """Particle nodes that passed through the rail, and those that left the model.
+
+    Returns ``(in_rail, off_model)``. ``in_rail``: inside a rail triangle that has no node
+    on the rail's top surface (deeper than the top row, where no contact pair holds it: the
+    node-to-segment contact only knows the top surface; a contact defect). ``off_model``:
+    outside the model's box, beyond either end of the rail or below its encastre bottom by
+    more than ``margin`` mm (in the braking runs, fragments squeezed out ahead of the
+    wheel and thrown past the rail's end at 15-60 m/s). A node pressed into the top row
+    within the capture depth is in neither.
     """
     nr, mr = setup.n_rail_nodes, setup.n_rail_triangles
     p = st.x[nr:]
     if p.shape[0] == 0:
-        return 0
+        return 0, 0
     x_rail = st.x[:nr]
     lo = x_rail.min(axis=0) - margin
     hi = x_rail.max(axis=0) + margin
@@ -186,7 +194,7 @@ def escaped_particle_nodes(setup: WheelRailSetup, st: State, margin: float = 1.0
         s1, s2, s3 = _side(pa, pb, q), _side(pb, pc, q), _side(pc, pa, q)
         if np.any(((s1 >= 0) & (s2 >= 0) & (s3 >= 0)) | ((s1 <= 0) & (s2 <= 0) & (s3 <= 0))):
             inside[k] = True
-    return int((outside | inside).sum())
+    return int(inside.sum()), int(outside.sum())
 
 
 def _side(u: np.ndarray, w: np.ndarray, q: np.ndarray) -> np.ndarray:

@@ -36,7 +36,7 @@ from sandrepro.wheel_rail.failure import (
 )
 from sandrepro.wheel_rail.fragment_labels import fragments, triangle_fragments
 from sandrepro.wheel_rail.hertz import contact_pressure, fit_hertz_profile
-from sandrepro.wheel_rail.observables import energies, escaped_particle_nodes, record, snapshot
+from sandrepro.wheel_rail.observables import energies, particle_nodes_out, record, snapshot
 from sandrepro.wheel_rail.setup import (
     WheelRailSetup,
     initial_wheel_state,
@@ -374,6 +374,7 @@ def _replay_to_failure(setup, st, ws, saved, n_steps, travel, limits, orientatio
 def _run_info(setup: WheelRailSetup, st: State, preload: dict, wall: float) -> dict:
     n_frag, _ = fragments(setup)
     sv = setup.solver
+    in_rail, off_model = particle_nodes_out(setup, st)
     return {
         "case": setup.case.name if setup.case else "no_particle",
         "study": setup.case.study if setup.case else "none",
@@ -400,7 +401,9 @@ def _run_info(setup: WheelRailSetup, st: State, preload: dict, wall: float) -> d
         "preload_peak_pressure_MPa": preload["peak_pressure_MPa"],
         "preload_load_residual": preload["load_residual"],
         "final_fragments": n_frag,
-        "escaped_particle_nodes": escaped_particle_nodes(setup, st),
+        "escaped_particle_nodes": in_rail + off_model,
+        "particle_nodes_in_rail": in_rail,
+        "particle_nodes_off_model": off_model,
     }
 
 
