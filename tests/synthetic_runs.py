@@ -83,6 +83,7 @@ class RunSpec:
     energy_error: float = 0.01
     kinetic_ratio: float = 0.02
     penetration: float = 0.002
+    overlap: tuple[float, float] = (0.002, 0.001)  # largest overlap rail, fragment (mm, end)
     wall_time_s: float = 123.0
     nodes_out: tuple[int, int] = (0, 0)  # particle nodes in the rail, off the model (end)
 
@@ -173,6 +174,8 @@ def write_run(spec: RunSpec, path: Path, n_time: int = 600, seed: int = 0) -> Pa
         "energy_balance_error": spec.energy_error * x / TRAVEL,
         "kinetic_to_internal": spec.kinetic_ratio + 0 * x,
         "max_penetration": spec.penetration * x / TRAVEL,
+        "max_overlap_rail": spec.overlap[0] * x / TRAVEL,
+        "max_overlap_fragment": spec.overlap[1] * x / TRAVEL,
     }
     data_vars = {
         k: ("time", np.asarray(v, dtype=float), units_attrs(k)) for k, v in hist.items()

@@ -263,7 +263,7 @@ def test_template_holds_no_result_numbers():
     fields = set(re.findall(r"\{\{\s*(\w+)\s*\}\}", text))
     assert fields == {"verdict_summary", "claims_table", "thresholds_table", "figures",
                       "animations", "diagnostics_table", "mesh_tables", "provenance",
-                      "convergence", "braking_spread", "run_times"}
+                      "convergence", "braking_spread", "run_times", "model_bounds"}
 
 
 def test_markdown_to_html_renders_tables_emphasis_and_heading_ids(tmp_path):

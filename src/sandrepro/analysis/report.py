@@ -27,6 +27,14 @@ import xarray as xr
 from markdown_it import MarkdownIt
 
 from sandrepro import __version__
+from sandrepro.analysis.bounds import (
+    QUASI_STATIC_KE_IE,
+    bound_checks,
+    case_number,
+    finite_history,
+    history_max,
+    travel_share_above,
+)
 from sandrepro.analysis.claims import (
     BROKEN_FRACTION,
     PEAK_WINDOW_MM,
@@ -123,36 +131,9 @@ def thresholds_table(thresholds: Mapping[str, float]) -> str:
     return md_table(["threshold", "value"], [(f"`{k}`", _g(v, 4)) for k, v in thresholds.items()])
 
 
-def _finite(ds, var: str, i: int) -> np.ndarray:
-    """The finite history values of ``var`` for case ``i``, in order (none if absent)."""
-    if var not in ds:
-        return np.empty(0)
-    v = np.asarray(ds[var].values[i], dtype=float)
-    return v[np.isfinite(v)]
-
-
-def _max(ds, var: str, i: int, absolute: bool = False) -> float:
-    v = _finite(ds, var, i)
-    return float(np.max(np.abs(v) if absolute else v)) if v.size else float("nan")
-
-
 def _median(ds, var: str, i: int) -> float:
-    v = _finite(ds, var, i)
+    v = finite_history(ds, var, i)
     return float(np.median(v)) if v.size else float("nan")
-
-
-#: Quasi-static bound on the kinetic over internal energy of particle and rail: a small
-#: fraction, 5 to 10 %, is the usual rule for a quasi-static explicit analysis (Abaqus/Explicit
-#: documentation, quasi-static analyses); we take the strict end.
-QUASI_STATIC_KE_IE = 0.05
-
-
-def _share_above(ds, var: str, i: int, limit: float) -> float:
-    """Share of the finite history rows of case ``i`` where ``var`` exceeds ``limit``
-    (rows are equally spaced in travel, so it is a share of the travel reached; the
-    rows past a stopped run's end are NaN and do not count)."""
-    v = _finite(ds, var, i)
-    return float(np.mean(v > limit)) if v.size else float("nan")
 
 
 def _particle_kinetic_share(ds, i: int) -> float:
@@ -170,14 +151,8 @@ def _particle_kinetic_share(ds, i: int) -> float:
     return ke_p / ke_total if ke_total > 0 else float("nan")
 
 
-def _case_number(ds, var: str, i: int) -> float:
-    """Case ``i``'s scalar ``var`` of the study dataset (stacked from the run files' global
-    attributes), NaN where the dataset has none (a run file of an older version)."""
-    return float(ds[var].values[i]) if var in ds else float("nan")
-
-
 def _last(ds, var: str, i: int) -> float:
-    v = _finite(ds, var, i)
+    v = finite_history(ds, var, i)
     return float(v[-1]) if v.size else float("nan")
 
 
@@ -199,26 +174,26 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
         for i, name in enumerate(map(str, ds["case"].values)):
             rows.append((
                 study, name,
-                _g(_max(ds, "energy_balance_error", i, absolute=True)),
-                _g(_max(ds, "kinetic_to_internal", i)),
+                _g(history_max(ds, "energy_balance_error", i, absolute=True)),
+                _g(history_max(ds, "kinetic_to_internal", i)),
                 _g(_median(ds, "kinetic_to_internal", i)),
-                _g(_share_above(ds, "kinetic_to_internal", i, QUASI_STATIC_KE_IE)),
+                _g(travel_share_above(ds, "kinetic_to_internal", i, QUASI_STATIC_KE_IE)),
                 _g(_particle_kinetic_share(ds, i)),
-                _g(_max(ds, "max_penetration_wheel", i)),
-                _g(_max(ds, "max_penetration_rail", i)),
-                _g(_max(ds, "max_penetration_fragment", i)),
-                _g(_max(ds, "max_overlap_rail", i)),
-                _g(_max(ds, "max_overlap_fragment", i)),
-                _g(_max(ds, "max_contact_offset_rail", i)),
-                _g(_max(ds, "max_contact_offset_fragment", i)),
+                _g(history_max(ds, "max_penetration_wheel", i)),
+                _g(history_max(ds, "max_penetration_rail", i)),
+                _g(history_max(ds, "max_penetration_fragment", i)),
+                _g(history_max(ds, "max_overlap_rail", i)),
+                _g(history_max(ds, "max_overlap_fragment", i)),
+                _g(history_max(ds, "max_contact_offset_rail", i)),
+                _g(history_max(ds, "max_contact_offset_fragment", i)),
                 _g(_last(ds, "E_contact_offset", i) / _last(ds, "W_external", i)
                    if "E_contact_offset" in ds else float("nan")),
                 _g(float(ds["reached_mm"].values[i]) if "reached_mm" in ds else float("nan"), 4),
                 _g(float(ds["n_fragments_total"].values[i])
                    if "n_fragments_total" in ds else float("nan"), 4),
                 _g(_last(ds, "fraction_deleted", i)),
-                _g(_case_number(ds, "particle_nodes_in_rail", i), 4),
-                _g(_case_number(ds, "particle_nodes_off_model", i), 4),
+                _g(case_number(ds, "particle_nodes_in_rail", i), 4),
+                _g(case_number(ds, "particle_nodes_off_model", i), 4),
                 _g(float(ds["wall_time_s"].values[i]) if "wall_time_s" in ds else float("nan")),
             ))
     return rows
@@ -239,6 +214,22 @@ def diagnostics_table(datasets: Mapping) -> str:
                      "deleted share (end)", "particle nodes in the rail (end)",
                      "particle nodes off the model (end)",
                      "wall time (s)"], rows)
+
+
+def bounds_section(datasets: Mapping) -> str:
+    """Markdown: how many runs meet every model bound, and per bound the runs that meet it
+    and those that miss it with their values (:func:`sandrepro.analysis.bounds.bound_checks`)."""
+    checks = bound_checks(datasets)
+    n = len(checks["cases"])
+    if n == 0:
+        return "No run datasets."
+    rows = [(b["text"], f"{len(b['met'])} of {n}",
+             "; ".join(f"{c} ({v})" for c, v in b["missed"]) or "none")
+            for b in checks["bounds"].values()]
+    met = checks["all_met"]
+    head = f"{len(met)} of {n} runs meet every bound" + (f": {', '.join(met)}." if met else ".")
+    return head + "\n\n" + md_table(["bound", "runs that meet it", "runs that miss it (value)"],
+                                     rows)
 
 
 def mesh_tables(summary_paths: Iterable[str | Path]) -> str:
@@ -790,6 +781,7 @@ def build_report(
         "figures": figures_section(figures, out_md.parent),
         "animations": animations_section(animations or {}, out_md.parent),
         "diagnostics_table": diagnostics_table(datasets),
+        "model_bounds": bounds_section(datasets),
         "mesh_tables": mesh_tables(mesh_summaries),
         "provenance": provenance_section(datasets, {"config_hash": config_hash}),
         "convergence": convergence_section(convergence),
