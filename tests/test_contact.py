@@ -385,6 +385,30 @@ def test_a_pair_lost_while_pressed_books_its_penalty_energy_as_released():
     assert s.cd.fmeta[C.FMETA_RELEASED] == pytest.approx(e_pen, rel=1e-12)
 
 
+def test_a_node_that_jumps_out_of_its_face_in_one_step_releases_nothing():
+    """A node pressed 0.003 mm in and found 0.002 mm out of the face at the next call left
+    its spring: the force unloaded it, so the penalty energy went back into the node's
+    motion and none is booked as released (a rattling node at 4x the penalty booked
+    0.05 mJ per bounce and made the balance err by 0.07-0.11). The same node found past
+    the capture depth still leaves with its energy."""
+    one_pass = np.array([[False, False], [True, False]])  # block nodes on the rail only
+    for y_next, released in [(0.002, False), (-0.0201, True)]:
+        x, seg, cls = block_on_rail(-0.003)
+        s = Scene(x, seg, cls, k=2.0e5, capture=0.02, contact_on=one_pass,
+                  mu_matrix=np.zeros((2, 2)))
+        s.build()
+        s.forces()
+        e_pen = s.energies[0]
+        assert e_pen == pytest.approx(2 * 0.5 * 2.0e5 * 0.003 ** 2, rel=1e-12)
+        s.x[2:, 1] = y_next
+        s.build()
+        _, _, n_act = s.forces()
+        assert n_act == 0 and s.energies[0] == 0.0
+        expected = e_pen if released else 0.0
+        assert s.energies[2] == pytest.approx(expected, rel=1e-12, abs=1e-15)
+        assert s.cd.fmeta[C.FMETA_RELEASED] == pytest.approx(expected, rel=1e-12, abs=1e-15)
+
+
 def test_surfaces_that_do_not_face_each_other_do_not_contact():
     """A block face turned upwards (same side as its master's normal) is no contact with a
     particle face; the rail (a half-space) pushes out any node below its top, whatever way

@@ -204,7 +204,8 @@ def release_slave(slip, kt_used, k_scale, last_pen, last_seg, pen_off, e_pen_las
 
     Returns ``d_fric`` and the penalty energy released (mJ). The stick energy the node held
     and the penalty energy of its pair at the last call (``e_pen_last``: a pair lost while
-    still pressed, past the capture depth or out of a face's extent, takes it with it) are
+    still pressed, past the capture depth or out of a face's extent, takes it with it; the
+    caller sets it to 0 for a node that moved out of its spring, :func:`left_the_face`) are
     added to ``d_fric``; ``k_scale`` goes back to 1, ``last_pen`` and ``last_seg`` to -1
     (out of contact) and ``pen_off`` to 0.
     """
@@ -219,6 +220,26 @@ def release_slave(slip, kt_used, k_scale, last_pen, last_seg, pen_off, e_pen_las
     last_seg[i] = -1
     pen_off[i] = 0.0
     return d_fric, released
+
+
+@numba.njit(cache=True, inline="always")
+def left_the_face(seg_geom, seg_active, s, px, py, off):
+    """Whether the node at ``(px, py)`` (mm) is out of the spring of its last master ``s``.
+
+    True when ``s`` is active and the node's depth behind its line, ``-g`` (mm), is at most
+    the pair's force-free zero ``off`` (mm): the spring unloaded to zero force while the node
+    moved out, so its penalty energy went back into motion through the force's work and
+    nothing is released. A node still behind that zero (a pair lost past the capture depth,
+    out of the face's extent, to the opposite-vertex test) or on a face that no longer
+    exists leaves with its pair's energy (:func:`release_slave`).
+    """
+    if s < 0 or not seg_active[s] or seg_geom[s, 4] <= 0.0:
+        return False
+    inv_l = 1.0 / math.sqrt(seg_geom[s, 4])
+    nx = seg_geom[s, 3] * inv_l
+    ny = -seg_geom[s, 2] * inv_l
+    depth = -((px - seg_geom[s, 0]) * nx + (py - seg_geom[s, 1]) * ny)
+    return depth <= off
 
 
 @numba.njit(cache=True, inline="always")
@@ -543,6 +564,9 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
                                node_normal[i, 0], node_normal[i, 1], capi2, tol2, k_seg[i] > 0.0,
                                last_seg[i], (cd.capture + pen_off[i]) ** 2)
         if s < 0:
+            if last_seg[i] >= 0 and left_the_face(seg_geom, cd.seg_active, last_seg[i], px, py,
+                                                  pen_off[i]):
+                e_pen_last[i] = 0.0  # separated: the spring's energy is the node's motion now
             d_fric, released = release_slave(slip, kt_used, k_scale, last_pen, last_seg,
                                              pen_off, e_pen_last, i, d_fric)
             e_released += released
