@@ -66,7 +66,7 @@ def test_bound_edges_and_missing_histories():
 
 def test_report_section_counts_the_runs_that_meet_every_bound(tmp_path):
     md = bounds_section(_datasets(_specs(), tmp_path))
-    assert md.startswith("2 of 6 runs meet every bound: size_0.71mm_traction, "
+    assert md.startswith("2 of 6 cases meet every bound: size_0.71mm_traction, "
                          "size_2.00mm_traction.")
     row = next(line for line in md.splitlines() if line.startswith("| largest energy"))
     assert row.endswith("| 5 of 6 | size_0.71mm_braking (0.0371) |")

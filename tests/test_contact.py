@@ -407,6 +407,24 @@ def test_a_node_that_jumps_out_of_its_face_in_one_step_releases_nothing():
         expected = e_pen if released else 0.0
         assert s.energies[2] == pytest.approx(expected, rel=1e-12, abs=1e-15)
         assert s.cd.fmeta[C.FMETA_RELEASED] == pytest.approx(expected, rel=1e-12, abs=1e-15)
+    # with a zero taken earlier (0.002 mm), nodes that slide off the face's end lose their
+    # pairs: inside the zero (0.001 mm behind the line) their springs were unloaded and
+    # release nothing; behind it (0.0025 mm) they leave with their energy
+    for depth, released in [(0.001, False), (0.0025, True)]:
+        x, seg, cls = block_on_rail(-0.003)
+        s = Scene(x, seg, cls, k=2.0e5, capture=0.02, contact_on=one_pass,
+                  mu_matrix=np.zeros((2, 2)))
+        s.build()
+        s.forces()
+        s.cd.pen_off[2:] = 0.002
+        e_last = float(s.cd.e_pen_last[2:].sum())
+        s.x[2:, 1] = -depth
+        s.x[2:, 0] -= 1.2  # nodes at x = -1.25 and -1.15, past the rail's end at x = -1
+        s.build()
+        _, _, n_act = s.forces()
+        assert n_act == 0 and e_last > 0.0
+        expected = e_last if released else 0.0
+        assert s.cd.fmeta[C.FMETA_RELEASED] == pytest.approx(expected, rel=1e-12, abs=1e-15)
 
 
 def test_surfaces_that_do_not_face_each_other_do_not_contact():

@@ -21,7 +21,9 @@ import numpy as np
 
 from sandrepro.analysis.datasets import COMPLETE_TOLERANCE_MM
 
-#: Largest relative energy-balance error (|balance| over the external work) of a faithful run.
+#: Largest relative energy-balance error of a faithful run: |balance| over the largest of the
+#: external work, the strain energy and the kinetic energy (the run files'
+#: ``energy_balance_error``, :func:`sandrepro.wheel_rail.observables.energies`).
 ENERGY_BALANCE_BOUND = 0.01
 
 #: Largest overlap (mm) beyond a pair's force-free zero, particle-rail or fragment-fragment:
@@ -120,8 +122,10 @@ def bound_checks(datasets: Mapping) -> dict:
     """Every case of ``datasets`` (``{study: Dataset or None}``) against every bound.
 
     Returns ``{"cases": [case names], "bounds": {name: {"text": what it asks, "met": [case],
-    "missed": [(case, value as written, "no data" where the run file lacks the history)]}},
-    "all_met": [cases that meet every bound]}``. Cases of one model (the 1.00 mm circle of
+    "missed": [(case, the value as written, or "no data" where the run file lacks the
+    history)]}}, "all_met": [cases that meet every bound]}``. The measures are read from
+    the study grid (rows every ``analysis.grid_step_mm`` of travel), as the diagnostics
+    table's: a peak between two rows is not seen. Cases of one model (the 1.00 mm circle of
     the size and the shape study) read one run and count under each name.
     """
     cases: list[str] = []

@@ -217,8 +217,9 @@ def diagnostics_table(datasets: Mapping) -> str:
 
 
 def bounds_section(datasets: Mapping) -> str:
-    """Markdown: how many runs meet every model bound, and per bound the runs that meet it
-    and those that miss it with their values (:func:`sandrepro.analysis.bounds.bound_checks`)."""
+    """Markdown: how many cases meet every model bound, and per bound the cases that meet it
+    and those that miss it with their values (cases of one model read one run and count
+    under each name) (:func:`sandrepro.analysis.bounds.bound_checks`)."""
     checks = bound_checks(datasets)
     n = len(checks["cases"])
     if n == 0:
@@ -227,8 +228,8 @@ def bounds_section(datasets: Mapping) -> str:
              "; ".join(f"{c} ({v})" for c, v in b["missed"]) or "none")
             for b in checks["bounds"].values()]
     met = checks["all_met"]
-    head = f"{len(met)} of {n} runs meet every bound" + (f": {', '.join(met)}." if met else ".")
-    return head + "\n\n" + md_table(["bound", "runs that meet it", "runs that miss it (value)"],
+    head = f"{len(met)} of {n} cases meet every bound" + (f": {', '.join(met)}." if met else ".")
+    return head + "\n\n" + md_table(["bound", "cases that meet it", "cases that miss it (value)"],
                                      rows)
 
 

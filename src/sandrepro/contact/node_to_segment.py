@@ -229,11 +229,12 @@ def left_the_face(seg_geom, seg_active, s, px, py, off):
     True when ``s`` is active and the node's depth behind its line, ``-g`` (mm), is at most
     the pair's force-free zero ``off`` (mm): the spring unloaded to zero force while the node
     moved out, so its penalty energy went back into motion through the force's work and
-    nothing is released. A node still behind that zero (a pair lost past the capture depth,
-    out of the face's extent, to the opposite-vertex test) or on a face that no longer
-    exists leaves with its pair's energy (:func:`release_slave`).
+    nothing is released, whatever test dropped the pair. A node still behind that zero (a
+    pair lost past the capture depth, or out of the face's extent or to the opposite-vertex
+    test while pressed) or on a face that no longer exists leaves with its pair's energy
+    (:func:`release_slave`).
     """
-    if s < 0 or not seg_active[s] or seg_geom[s, 4] <= 0.0:
+    if not seg_active[s] or seg_geom[s, 4] <= 0.0:
         return False
     inv_l = 1.0 / math.sqrt(seg_geom[s, 4])
     nx = seg_geom[s, 3] * inv_l
