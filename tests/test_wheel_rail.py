@@ -226,17 +226,17 @@ def test_a_pair_list_that_overflows_mid_step_gives_the_same_run(tmp_path, root, 
 def test_particle_nodes_through_the_rail_are_counted_as_escaped():
     """A node deep in the rail or beyond the model counts, apart (in the rail, off the
     model); the particle on the rail does not."""
-    from sandrepro.wheel_rail.observables import escaped_particle_nodes, particle_nodes_out
+    from sandrepro.wheel_rail.observables import particle_nodes_out
 
     setup = wr.build(paper_config_with({}), "size_0.71mm_traction")
     st = setup.solver.initial_state()
-    assert escaped_particle_nodes(setup, st) == 0
+    assert sum(particle_nodes_out(setup, st)) == 0
     nr = setup.n_rail_nodes
     x0 = float(st.x[nr, 0])
     st.x[nr] = (x0, -5.0)           # inside the rail, below its top row
     st.x[nr + 1] = (x0, -60.0)      # below the encastre bottom (rail depth 50 mm)
     st.x[nr + 2] = (1.0e4, 0.3)     # beyond the rail's end
-    assert escaped_particle_nodes(setup, st) == 3
+    assert sum(particle_nodes_out(setup, st)) == 3
     assert particle_nodes_out(setup, st) == (1, 2)
     st.x[nr + 1] = (x0, -0.5 * float(setup.config["rail"]["depth"]))  # back in the rail
     assert particle_nodes_out(setup, st) == (2, 1)

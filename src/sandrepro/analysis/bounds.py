@@ -88,33 +88,34 @@ def case_measures(ds, i: int) -> dict[str, float]:
 
 
 #: The bounds: name -> (what it asks, the measure of :func:`case_measures` it reads, how a
-#: value is written); :func:`bound_met` judges them.
-BOUNDS: dict[str, tuple[str, str, str]] = {
+#: value is written, the largest value that meets it; None for the travel, which is met
+#: within ``COMPLETE_TOLERANCE_MM`` of the configured travel); :func:`bound_met` judges them.
+BOUNDS: dict[str, tuple[str, str, str, float | None]] = {
     "travel": ("reaches the configured travel (within the completion tolerance)",
-               "reached_mm", "{:.1f} mm"),
+               "reached_mm", "{:.1f} mm", None),
     "energy": (f"largest energy-balance error <= {ENERGY_BALANCE_BOUND:g}",
-               "energy_error", "{:.3g}"),
+               "energy_error", "{:.3g}", ENERGY_BALANCE_BOUND),
     "overlap_rail": (f"largest particle-rail overlap beyond the zero <= {OVERLAP_BOUND_MM:g} mm",
-                     "overlap_rail_mm", "{:.3g} mm"),
+                     "overlap_rail_mm", "{:.3g} mm", OVERLAP_BOUND_MM),
     "overlap_fragment": (f"largest fragment-fragment overlap beyond the zero "
-                         f"<= {OVERLAP_BOUND_MM:g} mm", "overlap_fragment_mm", "{:.3g} mm"),
+                         f"<= {OVERLAP_BOUND_MM:g} mm", "overlap_fragment_mm", "{:.3g} mm",
+                         OVERLAP_BOUND_MM),
     "quasi_static": (f"KE/IE above {QUASI_STATIC_KE_IE:g} over at most "
                      f"{IMPACT_TRAVEL_SHARE:g} of the travel (impact moments)",
-                     "ke_ie_share", "{:.3g}"),
-    "in_rail": ("no particle node in the rail at the end", "nodes_in_rail", "{:.0f}"),
+                     "ke_ie_share", "{:.3g}", IMPACT_TRAVEL_SHARE),
+    "in_rail": ("no particle node in the rail at the end", "nodes_in_rail", "{:.0f}", 0.0),
 }
 
 
 def bound_met(name: str, m: Mapping[str, float]) -> bool:
-    """Whether measures ``m`` (:func:`case_measures`) meet bound ``name`` of :data:`BOUNDS`."""
-    value = m[BOUNDS[name][1]]
+    """Whether measures ``m`` (:func:`case_measures`) meet bound ``name`` of :data:`BOUNDS`
+    (a NaN measure, a history the run file lacks, never does)."""
+    _, key, _, limit = BOUNDS[name]
+    value = m[key]
     if not math.isfinite(value):
         return False
-    if name == "travel":
+    if limit is None:
         return value >= m["travel_mm"] - COMPLETE_TOLERANCE_MM
-    limit = {"energy": ENERGY_BALANCE_BOUND, "overlap_rail": OVERLAP_BOUND_MM,
-             "overlap_fragment": OVERLAP_BOUND_MM, "quasi_static": IMPACT_TRAVEL_SHARE,
-             "in_rail": 0.0}[name]
     return value <= limit
 
 
@@ -139,7 +140,7 @@ def bound_checks(datasets: Mapping) -> dict:
             measures.append(case_measures(ds, i))
     out: dict = {"cases": cases, "bounds": {}}
     met_all = np.ones(len(cases), dtype=bool)
-    for name, (text, key, fmt) in BOUNDS.items():
+    for name, (text, key, fmt, _) in BOUNDS.items():
         ok = np.array([bound_met(name, m) for m in measures], dtype=bool)
         met_all &= ok
         out["bounds"][name] = {

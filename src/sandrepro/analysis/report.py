@@ -188,13 +188,12 @@ def diagnostics_rows(datasets: Mapping) -> list[tuple]:
                 _g(history_max(ds, "max_contact_offset_fragment", i)),
                 _g(_last(ds, "E_contact_offset", i) / _last(ds, "W_external", i)
                    if "E_contact_offset" in ds else float("nan")),
-                _g(float(ds["reached_mm"].values[i]) if "reached_mm" in ds else float("nan"), 4),
-                _g(float(ds["n_fragments_total"].values[i])
-                   if "n_fragments_total" in ds else float("nan"), 4),
+                _g(case_number(ds, "reached_mm", i), 4),
+                _g(case_number(ds, "n_fragments_total", i), 4),
                 _g(_last(ds, "fraction_deleted", i)),
                 _g(case_number(ds, "particle_nodes_in_rail", i), 4),
                 _g(case_number(ds, "particle_nodes_off_model", i), 4),
-                _g(float(ds["wall_time_s"].values[i]) if "wall_time_s" in ds else float("nan")),
+                _g(case_number(ds, "wall_time_s", i)),
             ))
     return rows
 

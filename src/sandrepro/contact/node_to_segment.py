@@ -236,10 +236,7 @@ def left_the_face(seg_geom, seg_active, s, px, py, off):
     """
     if not seg_active[s] or seg_geom[s, 4] <= 0.0:
         return False
-    inv_l = 1.0 / math.sqrt(seg_geom[s, 4])
-    nx = seg_geom[s, 3] * inv_l
-    ny = -seg_geom[s, 2] * inv_l
-    depth = -((px - seg_geom[s, 0]) * nx + (py - seg_geom[s, 1]) * ny)
+    depth, _ = pair_frame(seg_geom, s, seg_geom[s, 4], px, py)
     return depth <= off
 
 

@@ -151,11 +151,6 @@ def snapshot(setup: WheelRailSetup, st: State, ws: np.ndarray) -> dict:
     }
 
 
-def escaped_particle_nodes(setup: WheelRailSetup, st: State, margin: float = 1.0) -> int:
-    """Particle nodes in the rail or off the model: the sum of :func:`particle_nodes_out`."""
-    return sum(particle_nodes_out(setup, st, margin))
-
-
 def particle_nodes_out(setup: WheelRailSetup, st: State,
                        margin: float = 1.0) -> tuple[int, int]:
     """Particle nodes that passed through the rail, and those that left the model.
