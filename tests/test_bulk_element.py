@@ -200,3 +200,49 @@ def test_colouring_makes_forces_independent_of_thread_count():
         numba.set_num_threads(saved)
     # the same to round-off (bitwise here; FMA in a vectorised remainder could differ)
     np.testing.assert_allclose(out[0], out[1], rtol=0, atol=1e-13 * np.abs(out[0]).max())
+
+
+def test_blocked_one_thread_loop_is_the_parallel_loop_bit_for_bit():
+    """The blocked loop (gather, vectorised arithmetic, scatter) gives the forces, the viscous
+    states and the energies of the parallel one-by-one loop bit for bit: colours longer than
+    a block and remainders, compression and expansion (both viscosity terms), an increment.
+    """
+    nodes, tri = mesh_ellipse(2.0, 1.2, 0.04)
+    arr = vb.bulk_arrays(nodes, tri, E, NU, RHO, b=(0.06, 1.2))
+    counts = np.diff(arr["ptr"])
+    assert counts.max() > 2 * bk.BLOCK and (counts % bk.BLOCK != 0).any()
+    rng = np.random.default_rng(7)
+    x = nodes * (1 + 1e-3 * rng.standard_normal(nodes.shape))
+    v = 1e4 * rng.standard_normal(nodes.shape)
+    state0 = np.column_stack([rng.standard_normal(tri.shape[0]), np.abs(arr["vol"])])
+    out = []
+    for serial in (False, True):
+        f = np.ones_like(x)  # the forces are added to what is there
+        vs = state0.copy()
+        sums = bk.internal_forces(x, v, arr["tri"], arr["grad"], arr["vol"], arr["mid"],
+                                  arr["lame"], arr["visc"], arr["ptr"], f, vs, 1e-8, serial)
+        out.append((f, vs, sums))
+    (f0, vs0, s0), (f1, vs1, s1) = out
+    assert np.array_equal(f0, f1) and np.array_equal(vs0, vs1)
+    assert np.abs(f0 - 1.0).max() > 1.0  # the forces are not trivial
+    # the sums are associated per thread chunk in the parallel loop: round-off only
+    np.testing.assert_allclose(s0, s1, rtol=1e-12)
+    assert s1[1] > 0 and s1[2] != 0
+
+
+def test_blocked_loop_with_the_solvers_constants_is_internal_forces():
+    """``blocked_forces`` on ``element_constants`` equals ``internal_forces(serial=True)``."""
+    nodes, tri = mesh_ellipse(1.0, 1.0, 0.1)
+    arr = vb.bulk_arrays(nodes, tri, E, NU, RHO)
+    const = bk.element_constants(arr["grad"], arr["vol"], arr["mid"], arr["lame"], arr["visc"])
+    assert const.shape == (bk.N_CONSTANTS, tri.shape[0])
+    np.testing.assert_array_equal(const[:6].T, arr["grad"])
+    rng = np.random.default_rng(2)
+    x = nodes + 1e-4 * rng.standard_normal(nodes.shape)
+    v = 1e3 * rng.standard_normal(nodes.shape)
+    f_a, f_b = np.zeros_like(x), np.zeros_like(x)
+    vs_a, vs_b = np.zeros((tri.shape[0], 2)), np.zeros((tri.shape[0], 2))
+    a = bk.blocked_forces(x, v, arr["tri"], const, arr["ptr"], f_a, vs_a, 0.0)
+    b = bk.internal_forces(x, v, arr["tri"], arr["grad"], arr["vol"], arr["mid"], arr["lame"],
+                           arr["visc"], arr["ptr"], f_b, vs_b, 0.0, True)
+    assert a == b and np.array_equal(f_a, f_b) and np.array_equal(vs_a, vs_b)

@@ -472,28 +472,155 @@ def scatter_triangle(x, v, triangles, grad, vol, material_id, lame_table, visc, 
     return r[6], r[7], work
 
 
-@numba.njit(cache=True)
-def internal_forces_serial(x, v, triangles, grad, vol, material_id, lame_table, visc,
-                           colour_ptr, force, visc_state, dt):
-    """:func:`internal_forces` in plain loops, for one thread.
+#: Triangles per block of the one-thread force loop (:func:`blocked_forces`).
+BLOCK = 128
+#: Rows of the flat block buffer: the 12 corner positions and velocities
+#: (:func:`gather_corners`), then the 11 results of :func:`triangle_force`
+#: (:func:`block_forces`); row ``r`` of triangle ``q`` of a block is ``buf[r * BLOCK + q]``.
+BLOCK_CORNERS = 12
+BLOCK_ROWS = BLOCK_CORNERS + 11
+#: Rows of :func:`element_constants`.
+N_CONSTANTS = 11
 
-    A parallel loop costs a few microseconds to start even on one thread, once per colour:
-    a fifth of a subcycled wheel-rail step. Both are compiled without ``fastmath``, so the
-    arithmetic of a triangle is IEEE's in either loop and the forces and element states are
-    the same bit for bit (the energy sums are associated otherwise, round-off apart); with
-    reassociation and contraction allowed, LLVM compiled the two loops' bodies differently
-    (a last bit in 22 of 12,944 force components of the 0.71 mm case).
+
+@numba.njit(cache=True)
+def element_constants(grad, vol, material_id, lame_table, visc):
+    """The per-triangle constants of :func:`triangle_force` as rows, for :func:`blocked_forces`.
+
+    Returns an (11, m) float64 array: rows 0-5 the reference gradients (1/mm), 6 the
+    reference volume (mm^3), 7-8 ``lam`` and ``mu`` (MPa), 9-10 the two bulk-viscosity
+    coefficients (:func:`internal_forces` describes each input). numpy equivalent:
+    ``np.vstack([grad.T, vol, lame_table[material_id].T, visc.T])``.
+    """
+    m = grad.shape[0]
+    out = np.empty((N_CONSTANTS, m))
+    for e in range(m):
+        for c in range(6):
+            out[c, e] = grad[e, c]
+        out[6, e] = vol[e]
+        out[7, e] = lame_table[material_id[e], 0]
+        out[8, e] = lame_table[material_id[e], 1]
+        out[9, e] = visc[e, 0]
+        out[10, e] = visc[e, 1]
+    return out
+
+
+@numba.njit(cache=True)
+def gather_corners(x, v, triangles, s, n, buf):
+    """Copy the corner positions (mm) and velocities (mm/s) of triangles ``s .. s + n - 1``.
+
+    Into rows 0-11 of the block buffer, in the argument order of :func:`triangle_force`
+    (``x1 y1 x2 y2 x3 y3`` then ``vx1 .. vy3``).
+    """
+    for q in range(n):
+        e = s + q
+        i = triangles[e, 0]
+        j = triangles[e, 1]
+        k = triangles[e, 2]
+        buf[q] = x[i, 0]
+        buf[BLOCK + q] = x[i, 1]
+        buf[2 * BLOCK + q] = x[j, 0]
+        buf[3 * BLOCK + q] = x[j, 1]
+        buf[4 * BLOCK + q] = x[k, 0]
+        buf[5 * BLOCK + q] = x[k, 1]
+        buf[6 * BLOCK + q] = v[i, 0]
+        buf[7 * BLOCK + q] = v[i, 1]
+        buf[8 * BLOCK + q] = v[j, 0]
+        buf[9 * BLOCK + q] = v[j, 1]
+        buf[10 * BLOCK + q] = v[k, 0]
+        buf[11 * BLOCK + q] = v[k, 1]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def block_forces(buf, constants, s, n):
+    """:func:`triangle_force` of the ``n`` gathered triangles ``s ..``; results into rows 12-22.
+
+    One loop over contiguous rows, so LLVM vectorises it (four triangles per AVX2
+    instruction); the buffer is one flat array with rows a compile-time ``BLOCK`` apart,
+    which leaves LLVM one run-time alias check (against ``constants``) instead of one per
+    row pair, past its limit. ``error_model="numpy"`` drops the zero-division branches
+    that would stop it (a collapsed triangle gives inf or NaN, which the run's failure
+    watch reports). No ``fastmath``: every operation is the one-by-one loop's IEEE
+    operation, so the results are the same bit for bit.
+    """
+    c = constants
+    o = BLOCK_CORNERS * BLOCK
+    for q in range(n):
+        e = s + q
+        r = triangle_force(buf[q], buf[BLOCK + q], buf[2 * BLOCK + q], buf[3 * BLOCK + q],
+                           buf[4 * BLOCK + q], buf[5 * BLOCK + q], buf[6 * BLOCK + q],
+                           buf[7 * BLOCK + q], buf[8 * BLOCK + q], buf[9 * BLOCK + q],
+                           buf[10 * BLOCK + q], buf[11 * BLOCK + q], c[0, e], c[1, e],
+                           c[2, e], c[3, e], c[4, e], c[5, e], c[6, e], c[7, e], c[8, e],
+                           c[9, e], c[10, e])
+        buf[o + q] = r[0]
+        buf[o + BLOCK + q] = r[1]
+        buf[o + 2 * BLOCK + q] = r[2]
+        buf[o + 3 * BLOCK + q] = r[3]
+        buf[o + 4 * BLOCK + q] = r[4]
+        buf[o + 5 * BLOCK + q] = r[5]
+        buf[o + 6 * BLOCK + q] = r[6]
+        buf[o + 7 * BLOCK + q] = r[7]
+        buf[o + 8 * BLOCK + q] = r[8]
+        buf[o + 9 * BLOCK + q] = r[9]
+        buf[o + 10 * BLOCK + q] = r[10]
+
+
+@numba.njit(cache=True)
+def scatter_block(buf, triangles, force, visc_state, dt, s, n, energy, power, work):
+    """Subtract the block's forces from ``force``, store its viscous states, add its sums.
+
+    In triangle order, as :func:`scatter_triangle` does one by one: the running sums
+    ``energy`` (mJ), ``power`` (mJ/s) and ``work`` (mJ) come in and go out, so they are
+    associated as in the one-by-one loop.
+    """
+    o = BLOCK_CORNERS * BLOCK
+    for q in range(n):
+        e = s + q
+        i = triangles[e, 0]
+        j = triangles[e, 1]
+        k = triangles[e, 2]
+        work += viscous_step_work(visc_state, e, buf[o + 8 * BLOCK + q],
+                                  buf[o + 9 * BLOCK + q], buf[o + 10 * BLOCK + q], dt)
+        force[i, 0] -= buf[o + q]
+        force[i, 1] -= buf[o + BLOCK + q]
+        force[j, 0] -= buf[o + 2 * BLOCK + q]
+        force[j, 1] -= buf[o + 3 * BLOCK + q]
+        force[k, 0] -= buf[o + 4 * BLOCK + q]
+        force[k, 1] -= buf[o + 5 * BLOCK + q]
+        energy += buf[o + 6 * BLOCK + q]
+        power += buf[o + 7 * BLOCK + q]
+    return energy, power, work
+
+
+@numba.njit(cache=True)
+def blocked_forces(x, v, triangles, constants, colour_ptr, force, visc_state, dt):
+    """:func:`internal_forces` on one thread, in blocks of :data:`BLOCK` triangles.
+
+    ``constants``: :func:`element_constants` of the triangles (the solver keeps them in
+    ``Bulk.constants``); the other arguments and the returns as :func:`internal_forces`.
+    Each block is gathered into a flat buffer (:func:`gather_corners`), computed in one
+    vectorised loop (:func:`block_forces`) and scattered in triangle order
+    (:func:`scatter_block`); plain loops, because a parallel loop costs a few microseconds
+    to start even on one thread, once per colour (a fifth of a subcycled wheel-rail
+    step). The forces, element states and sums are those of the one-by-one loop of
+    :func:`internal_forces` bit for bit (both are compiled without ``fastmath``: with
+    reassociation and contraction allowed, LLVM compiled loop bodies differently, a last
+    bit in 22 of 12,944 force components of the 0.71 mm case); the time is 0.72-0.75 of
+    the one-by-one loop's on the paper case's rail (docs/performance.md).
     """
     energy = 0.0
     power = 0.0
     work = 0.0
+    buf = np.empty(BLOCK_ROWS * BLOCK)
     for col in range(colour_ptr.shape[0] - 1):
-        for e in range(colour_ptr[col], colour_ptr[col + 1]):
-            de, dp, dw = scatter_triangle(x, v, triangles, grad, vol, material_id,
-                                          lame_table, visc, force, visc_state, dt, e)
-            energy += de
-            power += dp
-            work += dw
+        end = colour_ptr[col + 1]
+        for s in range(colour_ptr[col], end, BLOCK):
+            n = min(BLOCK, end - s)
+            gather_corners(x, v, triangles, s, n, buf)
+            block_forces(buf, constants, s, n)
+            energy, power, work = scatter_block(buf, triangles, force, visc_state, dt, s, n,
+                                                energy, power, work)
     return energy, power, work
 
 
@@ -535,8 +662,9 @@ def internal_forces(x, v, triangles, grad, vol, material_id, lame_table, visc, c
         Increment since the previous call, s (the positions moved by
         ``dt * v``); 0 for a call that is not a time step.
     serial : bool
-        Plain loops instead of ``prange`` (for one thread: the same result, bit for bit,
-        without a parallel region per colour).
+        :func:`blocked_forces` instead of ``prange`` (for one thread: the same result,
+        bit for bit, without a parallel region per colour; it builds the
+        :func:`element_constants` of every call, which the solver keeps instead).
 
     Returns
     -------
@@ -560,8 +688,9 @@ def internal_forces(x, v, triangles, grad, vol, material_id, lame_table, visc, c
     power = 0.0
     work = 0.0
     if serial:
-        return internal_forces_serial(x, v, triangles, grad, vol, material_id, lame_table,
-                                      visc, colour_ptr, force, visc_state, dt)
+        return blocked_forces(x, v, triangles,
+                              element_constants(grad, vol, material_id, lame_table, visc),
+                              colour_ptr, force, visc_state, dt)
     for col in range(colour_ptr.shape[0] - 1):
         for e in prange(colour_ptr[col], colour_ptr[col + 1]):
             de, dp, dw = scatter_triangle(x, v, triangles, grad, vol, material_id,

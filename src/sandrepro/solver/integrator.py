@@ -109,7 +109,7 @@ from sandrepro.solver.wheel_contact import (
 Bulk = namedtuple(
     "Bulk",
     "triangles grad vol material_id lame visc colour_ptr shared_ptr n_owned other_nodes "
-    "inv_mass mass node_level slow_ptr level_colour_ptr serial",
+    "inv_mass mass node_level slow_ptr level_colour_ptr serial constants",
 )
 Boundary = namedtuple(
     "Boundary",
@@ -160,6 +160,24 @@ def kick_drift_node(x, v, f, inv_mass, dt, i):
     x[i, 1] += dt * vy
     f[i, 0] = 0.0
     f[i, 1] = 0.0
+
+
+@numba.njit(cache=True)
+def bulk_forces(bulk, st, colour_ptr, dt):
+    """Bulk forces of the triangles of ``colour_ptr`` at ``st.x`` (``st.v``), added to ``st.f``.
+
+    One thread (``bulk.serial``): :func:`~sandrepro.elements.triangle.blocked_forces` with
+    the solver's ``bulk.constants``; otherwise the parallel loop of
+    :func:`~sandrepro.elements.triangle.internal_forces` (the same forces bit for bit).
+    ``dt``: the increment since the triangles' previous evaluation (s). Returns the strain
+    energy (mJ), viscous power (mJ/s) and viscous work (mJ).
+    """
+    if bulk.serial:
+        return bk.blocked_forces(st.x, st.v, bulk.triangles, bulk.constants, colour_ptr,
+                                 st.f, st.visc_state, dt)
+    return bk.internal_forces(st.x, st.v, bulk.triangles, bulk.grad, bulk.vol,
+                              bulk.material_id, bulk.lame, bulk.visc, colour_ptr, st.f,
+                              st.visc_state, dt, False)
 
 
 @numba.njit(cache=True, parallel=True)
@@ -261,10 +279,7 @@ def evaluate_forces(bulk, coh, pl, st, acc, dt):
     (0 for the first). Stores the state-function energies in ``acc`` and returns
     the trapezoidal viscous work (mJ).
     """
-    e_strain, _, visc_work = bk.internal_forces(st.x, st.v, bulk.triangles, bulk.grad,
-                                                bulk.vol, bulk.material_id, bulk.lame,
-                                                bulk.visc, bulk.colour_ptr, st.f,
-                                                st.visc_state, dt, bulk.serial)
+    e_strain, _, visc_work = bulk_forces(bulk, st, bulk.colour_ptr, dt)
     # every subcycled level acts at step 0 of its cycle (the next steps count from here)
     e_slow, w_slow = slow_forces(bulk, st, acc, dt, 0)
     return cohesive_and_platen_forces(coh, pl, st, acc, e_strain + e_slow,
@@ -291,10 +306,7 @@ def slow_forces(bulk, st, acc, dt, step):
         a = lcp[lv]
         b = lcp[lv + 1]
         if b > a and step % (1 << lv) == 0:
-            e, _, w = bk.internal_forces(st.x, st.v, bulk.triangles, bulk.grad, bulk.vol,
-                                         bulk.material_id, bulk.lame, bulk.visc,
-                                         bulk.slow_ptr[a:b + 1], st.f, st.visc_state,
-                                         (1 << lv) * dt, bulk.serial)
+            e, _, w = bulk_forces(bulk, st, bulk.slow_ptr[a:b + 1], (1 << lv) * dt)
             acc[ACC_E_LEVEL + lv] = e
             work += w
         energy += acc[ACC_E_LEVEL + lv]
@@ -322,9 +334,7 @@ def update_and_forces(bulk, coh, pl, st, acc, dt):
     else:
         bk.kick_drift_levels(x, v, f, bulk.inv_mass, dt, bulk.node_level, int(acc[ACC_STEP]),
                              bulk.serial)
-    e2, _, w2 = bk.internal_forces(x, v, bulk.triangles, bulk.grad, bulk.vol,
-                                   bulk.material_id, bulk.lame, bulk.visc, bulk.shared_ptr,
-                                   f, st.visc_state, dt, bulk.serial)
+    e2, _, w2 = bulk_forces(bulk, st, bulk.shared_ptr, dt)
     e3, w3 = slow_forces(bulk, st, acc, dt, int(acc[ACC_STEP]) + 1)
     return cohesive_and_platen_forces(coh, pl, st, acc, e1 + e2 + e3, w1 + w2 + w3,
                                       bulk.serial)

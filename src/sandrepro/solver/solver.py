@@ -216,7 +216,8 @@ class Solver:
             owned = (tri_ptr.copy(), 0, np.arange(model.n_nodes, dtype=np.int64))
         self.bulk = Bulk(tri, grad, area * t, mat_id, lame, visc, tri_ptr, *owned, inv_mass,
                          mass, nl if (nl > 0).any() else np.zeros(0, np.int64), slow_ptr,
-                         level_colour_ptr, False)
+                         level_colour_ptr, False,
+                         bk.element_constants(grad, area * t, mat_id, lame, visc))
         #: Cadence level of each triangle (solver order): the smallest of its nodes'.
         self.triangle_level = level[self.tri_order]
         #: Share of the triangle evaluations per step that subcycling leaves (1 without).
