@@ -71,7 +71,7 @@ class Scene:
 
     @property
     def radius(self):
-        return C.search_radius(self.cd.capture, self.cd.ext_tol, self.cd.skin)
+        return C.pair_radius(self.cd.capture, self.cd.ext_tol, self.cd.skin)
 
     def build(self, cell_size=0.0):
         self.set(cell_size=float(cell_size))
@@ -485,6 +485,41 @@ def test_broad_phase_finds_same_pairs_as_brute_force(seed):
         ref = brute_force_pairs(x, seg, active, cls, on, group, s.radius)
         assert len(ref) > 200
         assert s.pair_set() == ref
+
+
+@pytest.mark.parametrize("seg_class", [C.CLASS_RAIL, C.CLASS_PARTICLE])
+def test_the_narrow_phase_accepts_only_segments_within_the_pair_radius_less_the_skin(seg_class):
+    """The pair lists keep segments within ``hypot(capture, ext_tol) + skin`` only; that is
+    safe because the narrow phase accepts a (non-kept) segment only within
+    ``hypot(capture, ext_tol)`` of it, and the bound is reached (points accepted to 0.99 of it
+    past an end), so a tighter radius would drop pairs."""
+    from sandrepro.contact.node_to_segment import nearest_master
+
+    capture, ext_tol, skin = 0.05, 0.025, 0.02
+    bound = math.hypot(capture, ext_tol)
+    assert C.pair_radius(capture, ext_tol, skin) == pytest.approx(bound + skin, rel=1e-8)
+    assert C.pair_radius(capture, ext_tol, skin) < C.search_radius(capture, ext_tol, skin)
+    ax, ay, bx, by = 0.0, 0.0, 0.1, 0.0  # the solid is on the left (y > 0)
+    # opposite vertex of a fragment face: far inside, so only the face's own tests act
+    geom = np.array([[ax, ay, bx - ax, by - ay, (bx - ax) ** 2, 0.05, 5.0]])
+    seg_cls = np.array([seg_class], np.int64)
+    ptr = np.array([0, 1], np.int64)
+    pairs = np.array([0], np.int64)
+    rng = np.random.default_rng(11)
+    pts = rng.uniform([-0.1, -0.02], [0.2, 0.1], (20000, 2))
+    corners = [(ax - 0.995 * ext_tol, 0.995 * capture), (bx + 0.995 * ext_tol, 0.995 * capture)]
+    pts = np.vstack([corners, pts])
+    accepted = []
+    for px, py in pts:
+        s, _ = nearest_master(ptr, pairs, seg_cls, geom, 0, px, py, 0.0, 1.0,
+                              capture * capture, ext_tol * ext_tol, True, -1, 0.0)
+        if s == 0:
+            accepted.append(math.sqrt(C.point_segment_distance2(px, py, ax, ay, bx, by)))
+    assert len(accepted) > 1000
+    assert max(accepted) <= bound * (1 + 1e-12)
+    if seg_class == C.CLASS_RAIL:  # a fragment face's corner test cuts the ends shorter
+        assert accepted[0] == pytest.approx(0.995 * bound, rel=1e-9)  # both corners taken
+        assert accepted[1] == pytest.approx(0.995 * bound, rel=1e-9)
 
 
 def test_broad_phase_reports_overflow_with_the_needed_size():

@@ -3,9 +3,10 @@
 :func:`build_pairs` stores, for every slave node (the end nodes of the active segments, and
 every node of a class other than the rail's that touches the wheel, ``k_node > 0``: each copy
 of a particle node resists the rail as it resists the wheel, free face or not), the active
-segments within the search radius ``capture + ext_tol + skin``
-(:func:`search_radius`) in CSR form; :func:`needs_rebuild` says when a node has moved more
-than half the Verlet skin since, so that the stored pairs may miss a contact. The kernels
+segments within the pair radius ``hypot(capture, ext_tol) + skin`` (:func:`pair_radius`) in
+CSR form; :func:`needs_rebuild` says when a node has moved more than half the Verlet skin
+since, so that the stored pairs may miss a contact. The cell grid is sized from the wider
+search radius ``capture + ext_tol + skin`` (:func:`search_radius`). The kernels
 read and write the arrays of a :class:`~sandrepro.contact.setup.ContactData` ``cd``.
 
 Exclusions: a node ``i`` never pairs with segment ``s`` when
@@ -41,7 +42,7 @@ META_SIZE = 8
 # Layout of the float64 ``fmeta`` array (the build writes the first two, the node-to-segment
 # force call the others).
 FMETA_CELL = 0  # cell size of the last build, mm
-FMETA_RADIUS = 1  # search radius of the last build, mm
+FMETA_RADIUS = 1  # pair radius of the last build (:func:`pair_radius`), mm
 FMETA_PEN_RAIL = 2  # deepest penetration of the last force call, pairs with the rail, mm
 FMETA_PEN_PARTICLE = 3  # the same for particle-particle (fragment) pairs, mm
 FMETA_OVERLAP_RAIL = 4  # deepest overlap (inside the master body) beyond the pair's force-free
@@ -56,8 +57,31 @@ FMETA_SIZE = 10
 
 @numba.njit(cache=True)
 def search_radius(capture, ext_tol, skin):
-    """Search radius (mm) of the pair list: ``capture + ext_tol + skin``."""
+    """Radius (mm) the cell grid is sized from: ``capture + ext_tol + skin``.
+
+    Cell size ``max(2 radius, mean segment length)`` and the margin each segment is binned
+    with; the grid fixes the order of the slaves (:func:`order_slaves_by_cell`), hence the
+    order of the contact sums, so it keeps this radius (the pair lists' radius was this one
+    until session 17; :func:`pair_radius`).
+    """
     return capture + ext_tol + skin
+
+
+@numba.njit(cache=True)
+def pair_radius(capture, ext_tol, skin):
+    """Radius (mm) within which the pair list keeps a segment: ``hypot(capture, ext_tol) + skin``.
+
+    The narrow phase (:func:`sandrepro.contact.node_to_segment.nearest_master`) accepts a
+    listed segment only within ``capture`` of its line and ``ext_tol`` past its ends, so
+    within ``hypot(capture, ext_tol)`` of the segment; between builds the node and every
+    point of the segment move at most ``skin / 2`` each (:func:`needs_rebuild`). A segment
+    farther than this radius at the build cannot be accepted before the next one (a pair's
+    kept master is tested whether listed or not), so the lists hold only candidates that
+    can be chosen: with the defaults 0.076 mm instead of ``search_radius``'s 0.095 mm, 0.64
+    of the pairs. The kept pairs keep their relative order, so the choice (and every sum)
+    is the one the wider lists gave. A relative margin of 1e-9 covers rounding.
+    """
+    return math.sqrt(capture * capture + ext_tol * ext_tol) * (1.0 + 1e-9) + skin
 
 
 # ------------------------------------------------------------------ distance tests
@@ -419,14 +443,15 @@ def build_pairs(x, cd):
         Nodal positions, mm.
     cd : :class:`~sandrepro.contact.setup.ContactData`
         Reads the surfaces (``seg_nodes``, ``seg_active``, ``seg_excl``, ``seg_class``,
-        ``node_class``), ``contact_on``, ``glue``, the radius ``capture + ext_tol + skin``
-        (:func:`search_radius`) and ``cell_size`` (0 picks ``max(2 radius, mean active
-        segment length)``; the size grows by itself when the grid or the cell lists would
-        overflow ``cell_fill`` or ``cell_items``). Writes ``seg_list`` (the active segments,
-        ``meta[META_N_ACTIVE_SEG]`` of them), ``seg_geom``, ``slave_nodes`` (end nodes of
-        the active segments, in cell order), ``pair_ptr`` and ``pair_seg`` (CSR: slave
-        ``k`` owns ``pair_seg[pair_ptr[k]:pair_ptr[k+1]]``), ``x_ref`` (the slave positions,
-        for :func:`needs_rebuild`), the ``META_*`` counters and ``FMETA_CELL``,
+        ``node_class``), ``contact_on``, ``glue``, the radii (:func:`pair_radius` for the
+        pairs, :func:`search_radius` for the grid) and ``cell_size`` (0 picks ``max(2
+        search radius, mean active segment length)``; the size grows by itself when the
+        grid or the cell lists would overflow ``cell_fill`` or ``cell_items``). Writes
+        ``seg_list`` (the active segments, ``meta[META_N_ACTIVE_SEG]`` of them),
+        ``seg_geom``, ``slave_nodes`` (end nodes of the active segments, in cell order),
+        ``pair_ptr`` and ``pair_seg`` (CSR: slave ``k`` owns
+        ``pair_seg[pair_ptr[k]:pair_ptr[k+1]]``), ``x_ref`` (the slave positions, for
+        :func:`needs_rebuild`), the ``META_*`` counters and ``FMETA_CELL``,
         ``FMETA_RADIUS``, and ``busy_slaves`` (:func:`list_busy_slaves`).
 
     Returns
@@ -438,9 +463,9 @@ def build_pairs(x, cd):
     Notes
     -----
     A pair ``(i, s)`` is stored iff ``s`` is active, the pair is allowed
-    (:func:`pair_allowed`) and the distance from ``x_i`` to the segment is ``<= radius``
-    (:func:`within_distance`), i.e. the same set as the brute-force double loop. Each
-    active segment is put in every cell that its bounding box, grown by ``radius``,
+    (:func:`pair_allowed`) and the distance from ``x_i`` to the segment is at most the pair
+    radius (:func:`within_distance`), i.e. the same set as the brute-force double loop. Each
+    active segment is put in every cell that its bounding box, grown by the search radius,
     overlaps; a node tests only the segments of its own cell, so the cost is
     O(n_slaves + n_seg) per build for a bounded surface density.
     """
@@ -453,7 +478,7 @@ def build_pairs(x, cd):
     n_slaves, xmin, ymin, xmax, ymax = collect_slaves(x, cd)
     meta[META_N_SLAVES] = n_slaves
     meta[META_N_BUILDS] += 1
-    fmeta[FMETA_RADIUS] = radius
+    fmeta[FMETA_RADIUS] = pair_radius(cd.capture, cd.ext_tol, cd.skin)
     cd.pair_ptr[0] = 0
     if n_slaves == 0:
         meta[META_N_BUSY] = 0
@@ -473,7 +498,8 @@ def build_pairs(x, cd):
                      xmax - xmin + 2.0 * margin, ymax - ymin + 2.0 * margin, h)
     fill_cells(x, cd, n_act, margin, grid)
     order_slaves_by_cell(x, cd, n_slaves, grid)
-    n_pairs, n_tests = query_pairs(x, cd, n_slaves, radius, grid)
+    n_pairs, n_tests = query_pairs(x, cd, n_slaves,
+                                   pair_radius(cd.capture, cd.ext_tol, cd.skin), grid)
     meta[META_N_PAIRS] = n_pairs
     meta[META_N_TESTS] = n_tests
     meta[META_N_CELLS] = grid[3] * grid[4]
@@ -513,9 +539,9 @@ def list_busy_slaves(cd):
 def needs_rebuild(x, cd):
     """True when a slave node has moved more than ``cd.skin / 2`` (mm) since the last build.
 
-    Also true before the first build. Pairs stored with radius
-    ``capture + ext_tol + skin`` then still contain every pair the narrow phase
-    can accept: node and segment each moved at most ``skin / 2``. A change of
+    Also true before the first build. Pairs stored with the radius
+    ``hypot(capture, ext_tol) + skin`` (:func:`pair_radius`) then still contain every pair
+    the narrow phase can accept: node and segment each moved at most ``skin / 2``. A change of
     ``seg_active`` also requires a rebuild; this check does not see it.
     """
     if cd.meta[META_N_BUILDS] == 0:

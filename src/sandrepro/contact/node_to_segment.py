@@ -132,7 +132,7 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
     end = pair_ptr[k + 1]
     for q in range(pair_ptr[k], end + 1):
         # the kept segment once more after the listed ones: a pair held past the capture
-        # depth (to its zero plus the capture) may be deeper than the search radius of
+        # depth (to its zero plus the capture) may be farther than the pair radius of
         # the pair list, and a rebuild would leave it out
         s = pair_seg[q] if q < end else kept
         if s < 0:
@@ -635,7 +635,8 @@ def segment_contact_step(x, v, dt, cd, force_rebuild, force, mass):
 
     Arguments are those of :func:`build_pairs` and :func:`segment_contact_forces`;
     ``force_rebuild`` (bool) forces a build (pass True after any change of
-    ``cd.seg_active`` or ``cd.glue``). The search radius is ``capture + ext_tol + skin``.
+    ``cd.seg_active`` or ``cd.glue``). The pairs are those within
+    :func:`~sandrepro.contact.broad_phase.pair_radius`.
 
     Returns
     -------
