@@ -120,9 +120,12 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
     through the rail), and a node at the corner of two faces does not switch between them
     at every step (two fragment corners pressed together did, the force turning by the
     corner's angle at each switch: a period-two oscillation at 300 m/s). Returns the
-    segment and its squared length ``|t|^2`` (mm^2). The selection runs without
-    data-dependent branches: ``cross = g L``, ``dot`` along ``L``, distances ``num / l2``
-    compared by cross-multiplication. (The hot helpers take arrays, not the contact tuple:
+    segment and its squared length ``|t|^2`` (mm^2). One branch: a candidate the node is
+    outside of or deeper behind than the capture is skipped before the other tests (most
+    candidates are; 0.83 of the time of the node-to-segment forces on the crushed 2.00 mm
+    particle, the same choice); the rest of the selection runs without data-dependent
+    branches: ``cross = g L``, ``dot`` along ``L``, distances ``num / l2`` compared by
+    cross-multiplication. (The hot helpers take arrays, not the contact tuple:
     numba counts a reference for every array of a tuple passed to a function.)
     """
     best = -1
@@ -137,15 +140,17 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
         s = pair_seg[q] if q < end else kept
         if s < 0:
             break
-        rank = (1.0 if seg_class[s] == CLASS_RAIL else 0.0) + (0.5 if s == kept else 0.0)
         dx = px - seg_geom[s, 0]
         dy = py - seg_geom[s, 1]
         tx = seg_geom[s, 2]
         ty = seg_geom[s, 3]
         l2 = seg_geom[s, 4]
+        cross = dx * ty - dy * tx
+        if not ((cross < 0.0) & (cross * cross <= (kept_capi2 if s == kept else capi2) * l2)):
+            continue  # outside the body or deeper than the capture: the cheap tests first
+        rank = (1.0 if seg_class[s] == CLASS_RAIL else 0.0) + (0.5 if s == kept else 0.0)
         vx = px - seg_geom[s, 5]
         vy = py - seg_geom[s, 6]
-        cross = dx * ty - dy * tx
         dot = dx * tx + dy * ty
         over = min(dot, 0.0) + max(dot - l2, 0.0)
         num = cross * cross + over * over
@@ -153,9 +158,7 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
         # other edge at that end (``corner_side``; a node outside a convex corner, behind
         # the face's extended line only, is outside the body)
         ok = (
-            (cross < 0.0)
-            & (cross * cross <= (kept_capi2 if s == kept else capi2) * l2)
-            & (over * over <= tol2 * l2)
+            (over * over <= tol2 * l2)
             & ((over * over <= 1e-18 * l2) | (seg_class[s] == CLASS_RAIL)
                | (corner_side(seg_geom, s, px, py, dot > l2) >= 0.0))
             & ((vx * vx + vy * vy) * l2 > cross * cross)
