@@ -606,7 +606,7 @@ def blocked_forces(x, v, triangles, constants, colour_ptr, force, visc_state, dt
     step). The forces, element states and sums are those of the one-by-one loop of
     :func:`internal_forces` bit for bit (both are compiled without ``fastmath``: with
     reassociation and contraction allowed, LLVM compiled loop bodies differently, a last
-    bit in 22 of 12,944 force components of the 0.71 mm case); the time is 0.72-0.75 of
+    bit in 22 of 12,944 force components of the 0.71 mm case); the time is 0.70-0.72 of
     the one-by-one loop's on the paper case's rail (docs/performance.md).
     """
     energy = 0.0

@@ -106,6 +106,8 @@ from sandrepro.solver.wheel_contact import (
 )
 
 # Flat-array bundles passed to the numba functions (numba supports namedtuples).
+# Bulk.constants is elements.triangle.element_constants of grad, vol, lame and visc (rows,
+# for the one-thread loop): build it again whenever one of those changes.
 Bulk = namedtuple(
     "Bulk",
     "triangles grad vol material_id lame visc colour_ptr shared_ptr n_owned other_nodes "
