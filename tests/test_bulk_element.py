@@ -230,19 +230,42 @@ def test_blocked_one_thread_loop_is_the_parallel_loop_bit_for_bit():
     assert s1[1] > 0 and s1[2] != 0
 
 
-def test_blocked_loop_with_the_solvers_constants_is_internal_forces():
-    """``blocked_forces`` on ``element_constants`` equals ``internal_forces(serial=True)``."""
-    nodes, tri = mesh_ellipse(1.0, 1.0, 0.1)
-    arr = vb.bulk_arrays(nodes, tri, E, NU, RHO)
-    const = bk.element_constants(arr["grad"], arr["vol"], arr["mid"], arr["lame"], arr["visc"])
-    assert const.shape == (bk.N_CONSTANTS, tri.shape[0])
-    np.testing.assert_array_equal(const[:6].T, arr["grad"])
+def test_blocked_loop_equals_the_one_by_one_loop_sums_included():
+    """``blocked_forces`` on ``element_constants`` (two materials) gives the forces, states
+    and the three sums of a one-by-one loop over ``scatter_triangle`` in triangle order, bit
+    for bit; the constants are the numpy expression of their docstring."""
+    nodes, tri = mesh_ellipse(1.0, 1.0, 0.05)
+    arr = vb.bulk_arrays(nodes, tri, E, NU, RHO, b=(0.06, 1.2))
+    m = tri.shape[0]
+    mid = (np.arange(m) % 2).astype(np.int64)
+    lame = np.array([vb.lame(E, NU), vb.lame(210000.0, 0.3)])
+    const = bk.element_constants(arr["grad"], arr["vol"], mid, lame, arr["visc"])
+    np.testing.assert_array_equal(
+        const, np.vstack([arr["grad"].T, arr["vol"], lame[mid].T, arr["visc"].T]))
     rng = np.random.default_rng(2)
-    x = nodes + 1e-4 * rng.standard_normal(nodes.shape)
-    v = 1e3 * rng.standard_normal(nodes.shape)
-    f_a, f_b = np.zeros_like(x), np.zeros_like(x)
-    vs_a, vs_b = np.zeros((tri.shape[0], 2)), np.zeros((tri.shape[0], 2))
-    a = bk.blocked_forces(x, v, arr["tri"], const, arr["ptr"], f_a, vs_a, 0.0)
-    b = bk.internal_forces(x, v, arr["tri"], arr["grad"], arr["vol"], arr["mid"], arr["lame"],
-                           arr["visc"], arr["ptr"], f_b, vs_b, 0.0, True)
-    assert a == b and np.array_equal(f_a, f_b) and np.array_equal(vs_a, vs_b)
+    x = nodes * (1 + 1e-3 * rng.standard_normal(nodes.shape))
+    v = 1e4 * rng.standard_normal(nodes.shape)
+    state0 = np.column_stack([rng.standard_normal(m), np.abs(arr["vol"])])
+    f_a, f_b = np.ones_like(x), np.ones_like(x)
+    vs_a, vs_b = state0.copy(), state0.copy()
+    sums_a = bk.blocked_forces(x, v, arr["tri"], const, arr["ptr"], f_a, vs_a, 1e-8)
+    sums_b = _one_by_one(x, v, arr["tri"], arr["grad"], arr["vol"], mid, lame, arr["visc"],
+                         f_b, vs_b, 1e-8)
+    assert np.array_equal(f_a, f_b) and np.array_equal(vs_a, vs_b)
+    assert sums_a == sums_b
+    assert m > 2 * bk.BLOCK and sums_b[1] > 0.0
+
+
+@numba.njit
+def _one_by_one(x, v, tri, grad, vol, mid, lame, visc, force, visc_state, dt):
+    """The loop the blocked one replaced: ``scatter_triangle`` inlined, no fastmath."""
+    energy = 0.0
+    power = 0.0
+    work = 0.0
+    for e in range(tri.shape[0]):
+        de, dp, dw = bk.scatter_triangle(x, v, tri, grad, vol, mid, lame, visc, force,
+                                         visc_state, dt, e)
+        energy += de
+        power += dp
+        work += dw
+    return energy, power, work

@@ -154,7 +154,8 @@ def _best(fn, n: int, reps: int = 3) -> float:
 def profile_parts(solver, st, n: int = 50) -> dict:
     """Time (s per step) of the bulk, cohesive and nodal-update kernels on ``st``.
 
-    ``bulk``: the bulk forces of all triangles (:func:`internal_forces`);
+    ``bulk``: the bulk forces of all triangles (on one thread :func:`blocked_forces`, as the
+    integrator, otherwise :func:`internal_forces`);
     ``update``: the nodal update, i.e. the fused update-and-forces kernel of the
     owned triangles minus their bulk forces, plus the update of the other nodes;
     ``cohesive``: all cohesive elements. Works on copies: ``st`` is not changed.
@@ -167,9 +168,14 @@ def profile_parts(solver, st, n: int = 50) -> dict:
                                   deleted=st.deleted.copy(), dissipated=st.dissipated.copy())
     owned_ptr = b.colour_ptr[:2].copy()
 
-    def bulk():
-        bk.internal_forces(x, v, b.triangles, b.grad, b.vol, b.material_id, b.lame, b.visc,
-                           b.colour_ptr, f, vs, solver.dt)
+    one_thread = numba.get_num_threads() == 1
+
+    def bulk():  # the loop the integrator takes (integrator.bulk_forces)
+        if one_thread:
+            bk.blocked_forces(x, v, b.triangles, b.constants, b.colour_ptr, f, vs, solver.dt)
+        else:
+            bk.internal_forces(x, v, b.triangles, b.grad, b.vol, b.material_id, b.lame,
+                               b.visc, b.colour_ptr, f, vs, solver.dt)
 
     def bulk_owned():
         bk.internal_forces(x, v, b.triangles, b.grad, b.vol, b.material_id, b.lame, b.visc,

@@ -435,7 +435,7 @@ def query_pairs(x, cd, n_slaves, radius, grid):
 # ------------------------------------------------------------------ build and rebuild
 @numba.njit(cache=True)
 def build_pairs(x, cd):
-    """Candidate node-segment pairs within the search radius by a binned cell list.
+    """Candidate node-segment pairs within the pair radius by a binned cell list.
 
     Parameters
     ----------
@@ -568,8 +568,10 @@ def pair_work_arrays(
     """Work arrays of the pair list for ``n_nodes`` nodes and ``n_segments`` segments.
 
     Keyed by their :class:`~sandrepro.contact.setup.ContactData` field names.
-    ``pairs_per_node`` sizes ``pair_seg``: a fully fragmented 0.1 mm mesh needs about 10
-    pairs per slave (12 at most) with a 0.05 mm search radius. ``items_per_segment``
+    ``pairs_per_node`` sizes ``pair_seg``: a fully fragmented 0.1 mm mesh needed about 10
+    pairs per slave (12 at most) with a 0.05 mm radius; the crushed 2.00 mm particle's busy
+    slaves hold 7.6 on average (39 at most) within the default pair radius, 0.076 mm (the
+    list grows itself, :func:`grow_pair_list`). ``items_per_segment``
     sizes the cell lists, ``max_cells`` the grid (default ``max(1024, 4 n_segments)``).
     """
     n_items = max(4, items_per_segment) * max(n_segments, 1)

@@ -603,11 +603,14 @@ def blocked_forces(x, v, triangles, constants, colour_ptr, force, visc_state, dt
     vectorised loop (:func:`block_forces`) and scattered in triangle order
     (:func:`scatter_block`); plain loops, because a parallel loop costs a few microseconds
     to start even on one thread, once per colour (a fifth of a subcycled wheel-rail
-    step). The forces, element states and sums are those of the one-by-one loop of
-    :func:`internal_forces` bit for bit (both are compiled without ``fastmath``: with
-    reassociation and contraction allowed, LLVM compiled loop bodies differently, a last
-    bit in 22 of 12,944 force components of the 0.71 mm case); the time is 0.70-0.72 of
-    the one-by-one loop's on the paper case's rail (docs/performance.md).
+    step). The forces and element states are those of the parallel loop of
+    :func:`internal_forces` bit for bit, and the sums those of a one-by-one loop in
+    triangle order (the parallel loop associates them per thread chunk); both are compiled
+    without ``fastmath`` (with reassociation and contraction allowed, LLVM compiled loop
+    bodies differently, a last bit in 22 of 12,944 force components of the 0.71 mm case).
+    The time is 0.70-0.72 of the one-by-one loop's on the paper case's rail
+    (docs/performance.md). On one thread a triangle of zero area gives NaN forces (the
+    one-by-one loop raised ``ZeroDivisionError``), as the parallel loop does.
     """
     energy = 0.0
     power = 0.0
