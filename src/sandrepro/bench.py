@@ -50,7 +50,7 @@ import numpy as np
 from sandrepro import wheel_rail as wr
 from sandrepro.elements import triangle as bk
 from sandrepro.solver import wheel_contact
-from sandrepro.solver.integrator import cohesive_by_colour, kick_drift_nodes
+from sandrepro.solver.integrator import bulk_forces, cohesive_by_colour, kick_drift_nodes
 from sandrepro.solver.model import Model
 from sandrepro.solver.solver import Solver
 from sandrepro.solver.state import ACC_N_DELETED, ACC_TIME
@@ -154,8 +154,8 @@ def _best(fn, n: int, reps: int = 3) -> float:
 def profile_parts(solver, st, n: int = 50) -> dict:
     """Time (s per step) of the bulk, cohesive and nodal-update kernels on ``st``.
 
-    ``bulk``: the bulk forces of all triangles (on one thread :func:`blocked_forces`, as the
-    integrator, otherwise :func:`internal_forces`);
+    ``bulk``: the bulk forces of all triangles through the integrator's
+    :func:`~sandrepro.solver.integrator.bulk_forces` (the blocked loop on one thread);
     ``update``: the nodal update, i.e. the fused update-and-forces kernel of the
     owned triangles minus their bulk forces, plus the update of the other nodes;
     ``cohesive``: all cohesive elements. Works on copies: ``st`` is not changed.
@@ -164,18 +164,14 @@ def profile_parts(solver, st, n: int = 50) -> dict:
     x, v = st.x.copy(), st.v.copy()
     f = np.zeros_like(st.f)
     vs = st.visc_state.copy()
-    arrays = st.arrays()._replace(f=f, history=st.history.copy(), damage=st.damage.copy(),
-                                  deleted=st.deleted.copy(), dissipated=st.dissipated.copy())
+    arrays = st.arrays()._replace(x=x, v=v, f=f, visc_state=vs, history=st.history.copy(),
+                                  damage=st.damage.copy(), deleted=st.deleted.copy(),
+                                  dissipated=st.dissipated.copy())
     owned_ptr = b.colour_ptr[:2].copy()
+    b_now = b._replace(serial=numba.get_num_threads() == 1)  # as integrator.advance sets it
 
-    one_thread = numba.get_num_threads() == 1
-
-    def bulk():  # the loop the integrator takes (integrator.bulk_forces)
-        if one_thread:
-            bk.blocked_forces(x, v, b.triangles, b.constants, b.colour_ptr, f, vs, solver.dt)
-        else:
-            bk.internal_forces(x, v, b.triangles, b.grad, b.vol, b.material_id, b.lame,
-                               b.visc, b.colour_ptr, f, vs, solver.dt)
+    def bulk():
+        bulk_forces(b_now, arrays, b.colour_ptr, solver.dt)
 
     def bulk_owned():
         bk.internal_forces(x, v, b.triangles, b.grad, b.vol, b.material_id, b.lame, b.visc,

@@ -469,7 +469,8 @@ def build_pairs(x, cd):
     overlaps; a node tests only the segments of its own cell, so the cost is
     O(n_slaves + n_seg) per build for a bounded surface density.
     """
-    radius = search_radius(cd.capture, cd.ext_tol, cd.skin)
+    radius = search_radius(cd.capture, cd.ext_tol, cd.skin)  # the grid's
+    r_pairs = pair_radius(cd.capture, cd.ext_tol, cd.skin)
     meta = cd.meta
     fmeta = cd.fmeta
     l_sum, n_act = list_active_segments(x, cd)
@@ -478,7 +479,7 @@ def build_pairs(x, cd):
     n_slaves, xmin, ymin, xmax, ymax = collect_slaves(x, cd)
     meta[META_N_SLAVES] = n_slaves
     meta[META_N_BUILDS] += 1
-    fmeta[FMETA_RADIUS] = pair_radius(cd.capture, cd.ext_tol, cd.skin)
+    fmeta[FMETA_RADIUS] = r_pairs
     cd.pair_ptr[0] = 0
     if n_slaves == 0:
         meta[META_N_BUSY] = 0
@@ -498,8 +499,7 @@ def build_pairs(x, cd):
                      xmax - xmin + 2.0 * margin, ymax - ymin + 2.0 * margin, h)
     fill_cells(x, cd, n_act, margin, grid)
     order_slaves_by_cell(x, cd, n_slaves, grid)
-    n_pairs, n_tests = query_pairs(x, cd, n_slaves,
-                                   pair_radius(cd.capture, cd.ext_tol, cd.skin), grid)
+    n_pairs, n_tests = query_pairs(x, cd, n_slaves, r_pairs, grid)
     meta[META_N_PAIRS] = n_pairs
     meta[META_N_TESTS] = n_tests
     meta[META_N_CELLS] = grid[3] * grid[4]

@@ -553,6 +553,7 @@ def block_forces(buf, constants, s, n):
                            buf[10 * BLOCK + q], buf[11 * BLOCK + q], c[0, e], c[1, e],
                            c[2, e], c[3, e], c[4, e], c[5, e], c[6, e], c[7, e], c[8, e],
                            c[9, e], c[10, e])
+        # written out: a loop over the tuple's items left the whole loop scalar
         buf[o + q] = r[0]
         buf[o + BLOCK + q] = r[1]
         buf[o + 2 * BLOCK + q] = r[2]
