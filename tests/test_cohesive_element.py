@@ -9,11 +9,17 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import pytest
 
 from sandrepro import verify
-from sandrepro.elements.cohesive import cohesive_forces, cohesive_stiffness_dt
+from sandrepro.elements.cohesive import (
+    cohesive_forces,
+    cohesive_stiffness_dt,
+    element_update,
+    kernel_parameters,
+)
 from sandrepro.geometry.cohesive_insertion import cohesive_normals, insert_cohesive
 from sandrepro.materials.traction_separation import mixed_mode_openings, params_array
 from sandrepro.verify.cohesive import drive_opening_path, drive_opening_sequence
@@ -360,3 +366,53 @@ def test_verify_cohesive_single_takes_overrides_and_one_angle():
     assert e["reference"] == pytest.approx(0.15, rel=1e-12)
     with pytest.raises(ValueError):
         verify.run("cohesive-single", mix=120)
+
+
+def test_blocked_kernel_equals_the_one_by_one_loop_bit_for_bit():
+    """``cohesive_forces`` (blocks: a vectorised elastic trial, the full law where flagged)
+    gives the forces, states and sums of a one-by-one loop over ``element_update``, bit for
+    bit, on a mix of elastic, softening, damaged, deleted, failing and degenerate elements
+    (more than two blocks)."""
+    from sandrepro.elements.cohesive import BLOCK
+    from sandrepro.geometry.particles import mesh_ellipse
+
+    nodes, tri = mesh_ellipse(1.0, 1.0, 0.1)
+    mesh = insert_cohesive(nodes, tri)
+    conn = mesh.cohesive
+    m = conn.shape[0]
+    rng = np.random.default_rng(5)
+    x = mesh.nodes + 2e-4 * rng.standard_normal(mesh.nodes.shape)  # onset: 4e-4 mm
+    x[conn[7]] = x[conn[7, 0]]  # a degenerate element (zero mid-line)
+    damage = np.where(rng.random((m, 2)) < 0.1, rng.random((m, 2)), 0.0)
+    damage[11] = 1.0 - 1e-10  # fails now if it opens at all
+    x[conn[11, 2:]] += 0.01
+    history = np.where(damage > 0.0, 1e-3, 0.0) + np.where(rng.random((m, 2)) < 0.2, 3e-4, 0.0)
+    deleted = rng.random(m) < 0.05
+    deleted[[7, 11]] = False
+    dissipated = rng.random(m)
+    a = [deleted.astype(np.uint8), history.copy(), damage.copy(), dissipated.copy()]
+    b = [deleted.astype(np.uint8), history.copy(), damage.copy(), dissipated.copy()]
+    f_a, f_b = np.ones_like(x), np.ones_like(x)
+    sums_a = cohesive_forces(x, conn, a[0], a[1], a[2], P, f_a, a[3])
+    sums_b = _one_by_one(x, conn, b[0], b[1], b[2], P, f_b, b[3])
+    assert sums_a == sums_b
+    assert np.array_equal(f_a, f_b)
+    for u, w in zip(a, b):
+        assert np.array_equal(u, w)
+    grew = (b[2] > damage).any(axis=1)
+    elastic = (b[2] == 0.0).all(axis=1) & ~deleted
+    assert m > 2 * BLOCK and sums_b[1] >= 1 and grew.sum() > 50 and elastic.sum() > 100
+
+
+@numba.njit(fastmath={"contract"})
+def _one_by_one(x, conn, deleted, history, damage, params, force, dissipated):
+    """The loop the blocked kernel replaced: ``element_update`` for each element in order."""
+    k_n, k_s, n_max, s_max, g_n, g_s, eta, thick, d_delete = kernel_parameters(params)
+    energy = 0.0
+    newly = 0
+    for e in range(conn.shape[0]):
+        ee, nd = element_update(x, conn, deleted, history, damage, force, dissipated, e,
+                                k_n, k_s, n_max, s_max, g_n, g_s, eta, thick, d_delete)
+        energy += ee
+        newly += nd
+    return energy, newly

@@ -90,30 +90,40 @@ def kernel_parameters(params):
 
 
 @numba.njit(cache=True, inline="always", fastmath={"contract"})
-def midline(x, i1, i2, i3, i4):
-    """Mid-line vector ``m_2 - m_1`` (mm, two components) and its length ``L`` (mm)."""
-    tx = 0.5 * (x[i2, 0] + x[i3, 0] - x[i1, 0] - x[i4, 0])
-    ty = 0.5 * (x[i2, 1] + x[i3, 1] - x[i1, 1] - x[i4, 1])
+def midline_of(x1, y1, x2, y2, x3, y3, x4, y4):
+    """Mid-line vector ``m_2 - m_1`` (mm, two components) and its length ``L`` (mm).
+
+    From the four node positions (mm) in element order.
+    """
+    tx = 0.5 * (x2 + x3 - x1 - x4)
+    ty = 0.5 * (y2 + y3 - y1 - y4)
     return tx, ty, math.sqrt(tx * tx + ty * ty)
 
 
 @numba.njit(cache=True, inline="always", fastmath={"contract"})
-def pair_openings(x, i1, i2, i3, i4, tx, ty, inv_length):
+def midline(x, i1, i2, i3, i4):
+    """:func:`midline_of` for the nodes ``i1 .. i4`` of the positions ``x`` (mm)."""
+    return midline_of(x[i1, 0], x[i1, 1], x[i2, 0], x[i2, 1], x[i3, 0], x[i3, 1],
+                      x[i4, 0], x[i4, 1])
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def pair_openings_of(x1, y1, x2, y2, x3, y3, x4, y4, tx, ty, inv_length):
     """Element frame and the openings of the two node pairs (top minus bottom).
 
-    ``(tx, ty)`` is the mid-line vector of :func:`midline` (mm) and ``inv_length``
-    its inverse length (1/mm). Returns ``((t_x, t_y, n_x, n_y), d_n1, d_s1, d_n2,
-    d_s2)``: the unit tangent and normal (-) and the normal and shear openings of
-    pairs (1, 4) and (2, 3) (mm).
+    ``x1 .. y4`` are the node positions (mm) in element order, ``(tx, ty)`` the mid-line
+    vector of :func:`midline_of` (mm) and ``inv_length`` its inverse length (1/mm).
+    Returns ``((t_x, t_y, n_x, n_y), d_n1, d_s1, d_n2, d_s2)``: the unit tangent and
+    normal (-) and the normal and shear openings of pairs (1, 4) and (2, 3) (mm).
     """
     tx *= inv_length
     ty *= inv_length
     nx = -ty
     ny = tx
-    ax = x[i4, 0] - x[i1, 0]
-    ay = x[i4, 1] - x[i1, 1]
-    bx = x[i3, 0] - x[i2, 0]
-    by = x[i3, 1] - x[i2, 1]
+    ax = x4 - x1
+    ay = y4 - y1
+    bx = x3 - x2
+    by = y3 - y2
     dn1 = ax * nx + ay * ny
     ds1 = ax * tx + ay * ty
     dn2 = bx * nx + by * ny
@@ -122,13 +132,21 @@ def pair_openings(x, i1, i2, i3, i4, tx, ty, inv_length):
 
 
 @numba.njit(cache=True, inline="always", fastmath={"contract"})
-def add_pair_forces(force, i1, i2, i3, i4, w, ee, inv_length, frame, point1, point2):
-    """Add the nodal forces (N) of one element to ``force`` (module docstring).
+def pair_openings(x, i1, i2, i3, i4, tx, ty, inv_length):
+    """:func:`pair_openings_of` for the nodes ``i1 .. i4`` of the positions ``x`` (mm)."""
+    return pair_openings_of(x[i1, 0], x[i1, 1], x[i2, 0], x[i2, 1], x[i3, 0], x[i3, 1],
+                            x[i4, 0], x[i4, 1], tx, ty, inv_length)
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def pair_forces(w, ee, inv_length, frame, point1, point2):
+    """The nodal forces (N) of one element (module docstring).
 
     ``w`` is the point weight (mm^2), ``ee`` the element's recoverable energy (mJ),
     ``inv_length`` the inverse mid-line length (1/mm), ``frame`` the
     ``(t_x, t_y, n_x, n_y)`` of :func:`pair_openings`, and ``point1``, ``point2`` the
-    ``(t_n, t_s, d_n, d_s)`` (MPa, MPa, mm, mm) of the two integration points.
+    ``(t_n, t_s, d_n, d_s)`` (MPa, MPa, mm, mm) of the two integration points. Returns
+    the x and y forces on nodes 1, 4, 2 and 3, in that order.
     """
     tx, ty, nx, ny = frame
     tn1, ts1, dn1, ds1 = point1
@@ -143,14 +161,238 @@ def add_pair_forces(force, i1, i2, i3, i4, w, ee, inv_length, frame, point1, poi
     inv = 0.5 * inv_length
     gx = (mom * nx + ee * tx) * inv
     gy = (mom * ny + ee * ty) * inv
-    force[i1, 0] += f1x + gx
-    force[i1, 1] += f1y + gy
-    force[i4, 0] += -f1x + gx
-    force[i4, 1] += -f1y + gy
-    force[i2, 0] += f2x - gx
-    force[i2, 1] += f2y - gy
-    force[i3, 0] += -f2x - gx
-    force[i3, 1] += -f2y - gy
+    return (f1x + gx, f1y + gy, -f1x + gx, -f1y + gy,
+            f2x - gx, f2y - gy, -f2x - gx, -f2y - gy)
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def add_pair_forces(force, i1, i2, i3, i4, w, ee, inv_length, frame, point1, point2):
+    """Add the :func:`pair_forces` of one element to ``force`` (N)."""
+    f = pair_forces(w, ee, inv_length, frame, point1, point2)
+    force[i1, 0] += f[0]
+    force[i1, 1] += f[1]
+    force[i4, 0] += f[2]
+    force[i4, 1] += f[3]
+    force[i2, 0] += f[4]
+    force[i2, 1] += f[5]
+    force[i3, 0] += f[6]
+    force[i3, 1] += f[7]
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def element_update(x, cohesive, deleted, history, damage, force, dissipated, e, k_n, k_s,
+                   n_max, s_max, g_n, g_s, eta, thick, d_delete):
+    """Update cohesive element ``e`` and add its forces, as :func:`cohesive_forces` does.
+
+    The law parameters as :func:`kernel_parameters` returns them; the arrays as
+    :func:`cohesive_forces` takes them. Returns the recoverable energy the element adds
+    to the sum (mJ; 0 when it is deleted, now or before, or degenerate) and 1 when it
+    is deleted now (else 0).
+    """
+    if deleted[e]:
+        return 0.0, 0
+    # Unsigned indices skip numba's negative-index wrap-around (about 10 % faster).
+    i1 = numba.uint64(cohesive[e, 0])
+    i2 = numba.uint64(cohesive[e, 1])
+    i3 = numba.uint64(cohesive[e, 2])
+    i4 = numba.uint64(cohesive[e, 3])
+    tx, ty, length = midline(x, i1, i2, i3, i4)
+    if length <= MIN_LENGTH:
+        return 0.0, 0
+    inv_length = 1.0 / length
+    frame, dn1, ds1, dn2, ds2 = pair_openings(x, i1, i2, i3, i4, tx, ty, inv_length)
+    tn1, ts1, h1, dm1, dphi1 = traction(
+        dn1, ds1, history[e, 0], damage[e, 0], k_n, k_s, n_max, s_max, g_n, g_s, eta
+    )
+    tn2, ts2, h2, dm2, dphi2 = traction(
+        dn2, ds2, history[e, 1], damage[e, 1], k_n, k_s, n_max, s_max, g_n, g_s, eta
+    )
+    history[e, 0] = h1
+    history[e, 1] = h2
+    damage[e, 0] = dm1
+    damage[e, 1] = dm2
+    w = 0.5 * length * thick
+    if dphi1 != 0.0 or dphi2 != 0.0:
+        dissipated[e] += w * (dphi1 + dphi2)
+    # Recoverable energy w (psi_1 + psi_2); for this secant law psi = t . d / 2,
+    # identical to traction_separation.elastic_energy_density.
+    ee = 0.5 * w * (tn1 * dn1 + ts1 * ds1 + tn2 * dn2 + ts2 * ds2)
+    if dm1 >= d_delete and dm2 >= d_delete:
+        deleted[e] = 1
+        dissipated[e] += ee
+        return 0.0, 1
+    add_pair_forces(force, i1, i2, i3, i4, w, ee, inv_length, frame,
+                    (tn1, ts1, dn1, ds1), (tn2, ts2, dn2, ds2))
+    return ee, 0
+
+
+#: Cohesive elements per block of :func:`cohesive_forces_blocked`.
+BLOCK = 128
+#: Rows of the flat block buffer (row ``r`` of element ``q`` is ``buf[r * BLOCK + q]``):
+#: 0-7 the node positions ``x1 y1 x2 y2 x3 y3 x4 y4`` (mm), 8-9 the history openings and
+#: 10-11 the damages of the two points (:func:`gather_block`); then the results of
+#: :func:`block_trial`: 12-19 the forces of :func:`pair_forces` (N), 20 the recoverable
+#: energy (mJ), 21-22 the updated history openings (mm), 23 the flag (1: the element
+#: takes the full law, :func:`element_update`).
+BLOCK_INPUTS = 12
+BLOCK_ROWS = BLOCK_INPUTS + 12
+
+
+def block_buffer() -> np.ndarray:
+    """A work buffer for :func:`cohesive_forces_blocked` (float64, ``BLOCK_ROWS * BLOCK``)."""
+    return np.empty(BLOCK_ROWS * BLOCK)
+
+
+@numba.njit(cache=True)
+def gather_block(x, cohesive, history, damage, s, n, buf):
+    """Copy the positions, histories and damages of elements ``s .. s + n - 1`` into ``buf``."""
+    for q in range(n):
+        e = s + q
+        i1 = cohesive[e, 0]
+        i2 = cohesive[e, 1]
+        i3 = cohesive[e, 2]
+        i4 = cohesive[e, 3]
+        buf[q] = x[i1, 0]
+        buf[BLOCK + q] = x[i1, 1]
+        buf[2 * BLOCK + q] = x[i2, 0]
+        buf[3 * BLOCK + q] = x[i2, 1]
+        buf[4 * BLOCK + q] = x[i3, 0]
+        buf[5 * BLOCK + q] = x[i3, 1]
+        buf[6 * BLOCK + q] = x[i4, 0]
+        buf[7 * BLOCK + q] = x[i4, 1]
+        buf[8 * BLOCK + q] = history[e, 0]
+        buf[9 * BLOCK + q] = history[e, 1]
+        buf[10 * BLOCK + q] = damage[e, 0]
+        buf[11 * BLOCK + q] = damage[e, 1]
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
+def elastic_point(d_n, d_s, d_max_old, damage_old, k_n, k_s, n_max, s_max):
+    """:func:`~sandrepro.materials.traction_separation.traction` of a point whose damage
+    does not grow: the same operations, without the softening branch.
+
+    Returns ``(t_n, t_s, d_max, onset)``: the tractions (MPa) at the damage
+    ``damage_old``, the updated history opening (mm), and ``True`` where the history
+    opening is past the onset of the current mode mix (there the damage may grow and
+    the full law must run).
+    """
+    dp = max(d_n, 0.0)
+    dc = min(d_n, 0.0)
+    dm2 = dp * dp + d_s * d_s
+    d_max = d_max_old
+    if dm2 > d_max * d_max:
+        d_max = math.sqrt(dm2)
+    a = (k_n / n_max) * dp
+    b = (k_s / s_max) * d_s
+    f = a * a + b * b
+    onset = d_max * d_max * f > dm2
+    one_minus = 1.0 - damage_old
+    t_n = one_minus * k_n * dp + k_n * dc
+    t_s = one_minus * k_s * d_s
+    return t_n, t_s, d_max, onset
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath={"contract"})
+def block_trial(buf, n, k_n, k_s, n_max, s_max, thick):
+    """Forces, energy and histories of the ``n`` gathered elements, as if none softened.
+
+    One loop over the contiguous rows of ``buf`` (:data:`BLOCK_ROWS`), which LLVM
+    vectorises: the kinematics of :func:`midline_of` and :func:`pair_openings_of`, the
+    tractions of :func:`elastic_point` and the forces of :func:`pair_forces`, the same
+    operations as :func:`element_update`. An element is flagged (row 23) where these are
+    not its update: a damaged point, a point past onset, or a degenerate mid-line.
+    ``error_model="numpy"``: a degenerate element divides by zero here harmlessly (it is
+    flagged).
+    """
+    o = BLOCK_INPUTS * BLOCK
+    for q in range(n):
+        x1 = buf[q]
+        y1 = buf[BLOCK + q]
+        x2 = buf[2 * BLOCK + q]
+        y2 = buf[3 * BLOCK + q]
+        x3 = buf[4 * BLOCK + q]
+        y3 = buf[5 * BLOCK + q]
+        x4 = buf[6 * BLOCK + q]
+        y4 = buf[7 * BLOCK + q]
+        dmg1 = buf[10 * BLOCK + q]
+        dmg2 = buf[11 * BLOCK + q]
+        tx, ty, length = midline_of(x1, y1, x2, y2, x3, y3, x4, y4)
+        inv_length = 1.0 / length
+        frame, dn1, ds1, dn2, ds2 = pair_openings_of(x1, y1, x2, y2, x3, y3, x4, y4,
+                                                     tx, ty, inv_length)
+        tn1, ts1, h1, onset1 = elastic_point(dn1, ds1, buf[8 * BLOCK + q], dmg1,
+                                             k_n, k_s, n_max, s_max)
+        tn2, ts2, h2, onset2 = elastic_point(dn2, ds2, buf[9 * BLOCK + q], dmg2,
+                                             k_n, k_s, n_max, s_max)
+        w = 0.5 * length * thick
+        ee = 0.5 * w * (tn1 * dn1 + ts1 * ds1 + tn2 * dn2 + ts2 * ds2)
+        f = pair_forces(w, ee, inv_length, frame, (tn1, ts1, dn1, ds1),
+                        (tn2, ts2, dn2, ds2))
+        full = (onset1 | onset2 | (dmg1 != 0.0) | (dmg2 != 0.0) | (length <= MIN_LENGTH))
+        # written out: a loop over the tuple's items leaves the loop scalar
+        buf[o + q] = f[0]
+        buf[o + BLOCK + q] = f[1]
+        buf[o + 2 * BLOCK + q] = f[2]
+        buf[o + 3 * BLOCK + q] = f[3]
+        buf[o + 4 * BLOCK + q] = f[4]
+        buf[o + 5 * BLOCK + q] = f[5]
+        buf[o + 6 * BLOCK + q] = f[6]
+        buf[o + 7 * BLOCK + q] = f[7]
+        buf[o + 8 * BLOCK + q] = ee
+        buf[o + 9 * BLOCK + q] = h1
+        buf[o + 10 * BLOCK + q] = h2
+        buf[o + 11 * BLOCK + q] = 1.0 if full else 0.0
+
+
+@numba.njit(cache=True, fastmath={"contract"})
+def cohesive_forces_blocked(x, cohesive, deleted, history, damage, params, force,
+                            dissipated, buf):
+    """:func:`cohesive_forces` in blocks of :data:`BLOCK` elements, in the buffer ``buf``.
+
+    ``buf``: :func:`block_buffer` (its contents are overwritten). Each block is gathered
+    (:func:`gather_block`), its elastic update computed in one vectorised loop
+    (:func:`block_trial`), and written back in element order: an element the trial
+    flagged takes the full law there (:func:`element_update`, which reads only positions
+    and its own state), every other one its trial forces and histories. The trial is the
+    full law's operations for a point whose damage does not grow, so forces, states and
+    the energy sum are those of the one-by-one loop bit for bit (a test compares them).
+    """
+    k_n, k_s, n_max, s_max, g_n, g_s, eta, thick, d_delete = kernel_parameters(params)
+    energy = 0.0
+    newly = 0
+    o = BLOCK_INPUTS * BLOCK
+    m = cohesive.shape[0]
+    for s in range(0, m, BLOCK):
+        n = min(BLOCK, m - s)
+        gather_block(x, cohesive, history, damage, s, n, buf)
+        block_trial(buf, n, k_n, k_s, n_max, s_max, thick)
+        for q in range(n):
+            e = s + q
+            if deleted[e]:
+                continue
+            if buf[o + 11 * BLOCK + q] != 0.0:
+                ee, nd = element_update(x, cohesive, deleted, history, damage, force,
+                                        dissipated, e, k_n, k_s, n_max, s_max, g_n, g_s,
+                                        eta, thick, d_delete)
+                energy += ee
+                newly += nd
+                continue
+            i1 = numba.uint64(cohesive[e, 0])
+            i2 = numba.uint64(cohesive[e, 1])
+            i3 = numba.uint64(cohesive[e, 2])
+            i4 = numba.uint64(cohesive[e, 3])
+            history[e, 0] = buf[o + 9 * BLOCK + q]
+            history[e, 1] = buf[o + 10 * BLOCK + q]
+            energy += buf[o + 8 * BLOCK + q]
+            force[i1, 0] += buf[o + q]
+            force[i1, 1] += buf[o + BLOCK + q]
+            force[i4, 0] += buf[o + 2 * BLOCK + q]
+            force[i4, 1] += buf[o + 3 * BLOCK + q]
+            force[i2, 0] += buf[o + 4 * BLOCK + q]
+            force[i2, 1] += buf[o + 5 * BLOCK + q]
+            force[i3, 0] += buf[o + 6 * BLOCK + q]
+            force[i3, 1] += buf[o + 7 * BLOCK + q]
+    return energy, newly
 
 
 @numba.njit(cache=True, fastmath={"contract"})
@@ -185,51 +427,16 @@ def cohesive_forces(x, cohesive, deleted, history, damage, params, force, dissip
     Returns
     -------
     elastic_energy : float
-        Recoverable energy of all intact elements after the update (mJ).
+        Recoverable energy of all intact elements after the update (mJ), summed in
+        element order.
     newly_deleted : int
         Number of elements deleted in this call.
+
+    The work is :func:`cohesive_forces_blocked` with a buffer of its own; a caller that
+    calls it often passes one buffer to that function instead.
     """
-    k_n, k_s, n_max, s_max, g_n, g_s, eta, thick, d_delete = kernel_parameters(params)
-    energy = 0.0
-    newly = 0
-    for e in range(cohesive.shape[0]):
-        if deleted[e]:
-            continue
-        # Unsigned indices skip numba's negative-index wrap-around (about 10 % faster).
-        i1 = numba.uint64(cohesive[e, 0])
-        i2 = numba.uint64(cohesive[e, 1])
-        i3 = numba.uint64(cohesive[e, 2])
-        i4 = numba.uint64(cohesive[e, 3])
-        tx, ty, length = midline(x, i1, i2, i3, i4)
-        if length <= MIN_LENGTH:
-            continue
-        inv_length = 1.0 / length
-        frame, dn1, ds1, dn2, ds2 = pair_openings(x, i1, i2, i3, i4, tx, ty, inv_length)
-        tn1, ts1, h1, dm1, dphi1 = traction(
-            dn1, ds1, history[e, 0], damage[e, 0], k_n, k_s, n_max, s_max, g_n, g_s, eta
-        )
-        tn2, ts2, h2, dm2, dphi2 = traction(
-            dn2, ds2, history[e, 1], damage[e, 1], k_n, k_s, n_max, s_max, g_n, g_s, eta
-        )
-        history[e, 0] = h1
-        history[e, 1] = h2
-        damage[e, 0] = dm1
-        damage[e, 1] = dm2
-        w = 0.5 * length * thick
-        if dphi1 != 0.0 or dphi2 != 0.0:
-            dissipated[e] += w * (dphi1 + dphi2)
-        # Recoverable energy w (psi_1 + psi_2); for this secant law psi = t . d / 2,
-        # identical to traction_separation.elastic_energy_density.
-        ee = 0.5 * w * (tn1 * dn1 + ts1 * ds1 + tn2 * dn2 + ts2 * ds2)
-        if dm1 >= d_delete and dm2 >= d_delete:
-            deleted[e] = 1
-            newly += 1
-            dissipated[e] += ee
-            continue
-        energy += ee
-        add_pair_forces(force, i1, i2, i3, i4, w, ee, inv_length, frame,
-                        (tn1, ts1, dn1, ds1), (tn2, ts2, dn2, ds2))
-    return energy, newly
+    return cohesive_forces_blocked(x, cohesive, deleted, history, damage, params, force,
+                                   dissipated, np.empty(BLOCK_ROWS * BLOCK))
 
 
 @numba.njit(cache=True)

@@ -77,11 +77,12 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numba
+import numpy as np
 from numba import prange
 
 from sandrepro import contact as ct
+from sandrepro.elements import cohesive as ce
 from sandrepro.elements import triangle as bk
-from sandrepro.elements.cohesive import cohesive_forces
 from sandrepro.elements.triangle import FASTMATH
 from sandrepro.solver.amplitude import smooth_step
 from sandrepro.solver.state import (
@@ -187,7 +188,8 @@ def cohesive_by_colour(x, coh, st, serial=False):
     """Cohesive forces by colour; chunks of one colour share no node (race-free).
 
     Returns the recoverable energy (mJ) and the number of elements deleted now. ``serial``:
-    plain loops (one thread; the same sums).
+    plain loops (one thread; the same sums), with one block buffer for all chunks (the
+    parallel loop allocates one per chunk).
     """
     energy = 0.0
     newly = 0
@@ -202,13 +204,14 @@ def cohesive_by_colour(x, coh, st, serial=False):
     damage = st.damage
     dissipated = st.dissipated
     if serial:
+        buf = np.empty(ce.BLOCK_ROWS * ce.BLOCK)
         for col in range(ccp.shape[0] - 1):
             for ch in range(ccp[col], ccp[col + 1]):
                 s = cp[ch]
                 e = cp[ch + 1]
-                en, nd = cohesive_forces(x, conn[s:e], deleted[s:e], history[s:e],
-                                         damage[s:e], params[chunk_set[ch]], f,
-                                         dissipated[s:e])
+                en, nd = ce.cohesive_forces_blocked(x, conn[s:e], deleted[s:e], history[s:e],
+                                                    damage[s:e], params[chunk_set[ch]],
+                                                    f, dissipated[s:e], buf)
                 energy += en
                 newly += nd
         return energy, newly
@@ -216,7 +219,7 @@ def cohesive_by_colour(x, coh, st, serial=False):
         for ch in prange(ccp[col], ccp[col + 1]):
             s = cp[ch]
             e = cp[ch + 1]
-            en, nd = cohesive_forces(x, conn[s:e], deleted[s:e], history[s:e], damage[s:e],
+            en, nd = ce.cohesive_forces(x, conn[s:e], deleted[s:e], history[s:e], damage[s:e],
                                      params[chunk_set[ch]], f, dissipated[s:e])
             energy += en
             newly += nd
