@@ -244,3 +244,35 @@ def test_stable_increment_is_below_the_exact_critical_one():
     assert res["passed"], res
     for name in ("bulk", "cohesive"):
         assert res[name]["dt_used"] < res[name]["dt_critical"]
+
+
+def test_flat_kick_drift_equals_the_per_node_update_bit_for_bit():
+    """``kick_drift_nodes`` (one flat loop over the dofs) gives the per-node update it
+    replaced bit for bit, on one thread and in parallel, fixed dofs (1/m = 0) included."""
+    from sandrepro.elements.triangle import FASTMATH
+    from sandrepro.solver.integrator import kick_drift_nodes
+
+    @numba.njit(fastmath=FASTMATH)
+    def per_node(x, v, f, inv_mass, dt):
+        for i in range(x.shape[0]):
+            vx = v[i, 0] + dt * f[i, 0] * inv_mass[i, 0]
+            vy = v[i, 1] + dt * f[i, 1] * inv_mass[i, 1]
+            v[i, 0] = vx
+            v[i, 1] = vy
+            x[i, 0] += dt * vx
+            x[i, 1] += dt * vy
+            f[i, 0] = 0.0
+            f[i, 1] = 0.0
+
+    rng = np.random.default_rng(3)
+    n = 1001
+    x, v = rng.standard_normal((n, 2)), 1e4 * rng.standard_normal((n, 2))
+    f, inv_mass = rng.standard_normal((n, 2)), 1e12 * rng.random((n, 2))
+    inv_mass[::7] = 0.0
+    ref = [x.copy(), v.copy(), f.copy()]
+    per_node(*ref, inv_mass, 1e-8)
+    for serial in (True, False):
+        out = [x.copy(), v.copy(), f.copy()]
+        kick_drift_nodes(*out, inv_mass, 1e-8, serial)
+        assert all(np.array_equal(a, b) for a, b in zip(out, ref))
+    assert not np.array_equal(ref[0], x) and np.all(ref[2] == 0.0)

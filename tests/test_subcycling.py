@@ -42,12 +42,10 @@ def test_solver_refuses_bad_levels():
     nodes, tri = mesh_ellipse(1.0, 1.0, 0.2)
     model = Model(nodes, tri, QUARTZ)
     n = nodes.shape[0]
-    with pytest.raises(ValueError, match="fuse_owned"):
-        Solver(model, node_level=np.ones(n, np.int64))
     with pytest.raises(ValueError, match="one level"):
-        Solver(model, fuse_owned=False, node_level=np.ones(3, np.int64))
+        Solver(model, node_level=np.ones(3, np.int64))
     with pytest.raises(ValueError, match="one level"):
-        Solver(model, fuse_owned=False, node_level=np.full(n, 9))
+        Solver(model, node_level=np.full(n, 9))
 
 
 def _vibration(level_of, steps=4000, ratio=4):
@@ -57,8 +55,8 @@ def _vibration(level_of, steps=4000, ratio=4):
     model = Model(nodes, tri, QUARTZ, bulk_viscosity=(0.0, 0.0),
                   initial_velocity=vb.vibration_velocity(nodes, 1e4, 2e4))
     level = np.where(nodes[:, 0] > 0.0, level_of, 0).astype(np.int64)
-    probe = Solver(model, fuse_owned=False)
-    s = Solver(model, dt=probe.dt / ratio, fuse_owned=False, node_level=level)
+    probe = Solver(model)
+    s = Solver(model, dt=probe.dt / ratio, node_level=level)
     st = s.initial_state()
     h = s.run(st, steps, 20)
     return s, st, h
@@ -84,8 +82,8 @@ def test_subcycled_free_vibration_conserves_energy_and_follows_single_rate():
 def test_all_levels_zero_is_bit_identical_to_no_levels():
     nodes, tri = mesh_ellipse(1.0, 1.0, 0.1)
     model = Model(nodes, tri, QUARTZ, initial_velocity=vb.vibration_velocity(nodes, 1e4, 2e4))
-    a = Solver(model, fuse_owned=False)
-    b = Solver(model, fuse_owned=False, node_level=np.zeros(nodes.shape[0], np.int64))
+    a = Solver(model)
+    b = Solver(model, node_level=np.zeros(nodes.shape[0], np.int64))
     sa, sb = a.initial_state(), b.initial_state()
     a.run(sa, 500, 50)
     b.run(sb, 500, 50)

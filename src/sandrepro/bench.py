@@ -50,7 +50,11 @@ import numpy as np
 from sandrepro import wheel_rail as wr
 from sandrepro.elements import triangle as bk
 from sandrepro.solver import wheel_contact
-from sandrepro.solver.integrator import bulk_forces, cohesive_by_colour, kick_drift_nodes
+from sandrepro.solver.integrator import (
+    cohesive_by_colour,
+    kick_drift_nodes,
+    update_and_bulk_forces,
+)
 from sandrepro.solver.model import Model
 from sandrepro.solver.solver import Solver
 from sandrepro.solver.state import ACC_N_DELETED, ACC_TIME
@@ -154,46 +158,41 @@ def _best(fn, n: int, reps: int = 3) -> float:
 def profile_parts(solver, st, n: int = 50) -> dict:
     """Time (s per step) of the bulk, cohesive and nodal-update kernels on ``st``.
 
-    ``bulk``: the bulk forces of all triangles through the integrator's
-    :func:`~sandrepro.solver.integrator.bulk_forces` (the blocked loop on one thread);
-    ``update``: the nodal update, i.e. the fused update-and-forces kernel of the
-    owned triangles minus their bulk forces, plus the update of the other nodes;
-    ``cohesive``: all cohesive elements. Works on copies: ``st`` is not changed.
+    ``update``: the kick-drift pass of every node
+    (:func:`~sandrepro.solver.integrator.kick_drift_nodes`, or
+    :func:`~sandrepro.elements.triangle.kick_drift_levels` with subcycling); ``bulk``: the
+    rest of :func:`~sandrepro.solver.integrator.update_and_bulk_forces` (the triangle
+    loop); ``cohesive``: all cohesive elements. The increment is zero, so nothing moves. Works
+    on copies: ``st`` is not changed.
     """
     b = solver.bulk
     x, v = st.x.copy(), st.v.copy()
     f = np.zeros_like(st.f)
     vs = st.visc_state.copy()
+    acc = st.acc.copy()
     arrays = st.arrays()._replace(x=x, v=v, f=f, visc_state=vs, history=st.history.copy(),
                                   damage=st.damage.copy(), deleted=st.deleted.copy(),
                                   dissipated=st.dissipated.copy())
-    owned_ptr = b.colour_ptr[:2].copy()
     b_now = b._replace(serial=numba.get_num_threads() == 1)  # as integrator.advance sets it
 
-    def bulk():
-        bulk_forces(b_now, arrays, b.colour_ptr, solver.dt)
+    def bulk_and_update():
+        update_and_bulk_forces(b_now, arrays, acc, 0.0)
 
-    def bulk_owned():
-        bk.internal_forces(x, v, b.triangles, b.grad, b.vol, b.material_id, b.lame, b.visc,
-                           owned_ptr, f, vs, solver.dt)
-
-    def fused():
-        bk.owned_update_and_forces(x, v, f, b.inv_mass, 0.0, b.triangles, b.grad, b.vol,
-                                   b.material_id, b.lame, b.visc, b.n_owned, vs)
-
-    def other_nodes():
-        kick_drift_nodes(x, v, f, b.inv_mass, 0.0, b.other_nodes)
+    def update():
+        if b.node_level.shape[0]:
+            bk.kick_drift_levels(x, v, f, b.inv_mass, 0.0, b.node_level, 0, b_now.serial)
+        else:
+            kick_drift_nodes(x, v, f, b.inv_mass, 0.0, b_now.serial)
 
     def cohesive():
-        cohesive_by_colour(x, solver.coh, arrays)
+        cohesive_by_colour(x, solver.coh, arrays, b_now.serial)
 
-    for fn in (bulk, bulk_owned, fused, other_nodes, cohesive):
+    for fn in (bulk_and_update, update, cohesive):
         fn()
-    t = {name: _best(fn, n) for name, fn in (("bulk", bulk), ("bulk_owned", bulk_owned),
-                                              ("fused", fused), ("other", other_nodes),
+    t = {name: _best(fn, n) for name, fn in (("both", bulk_and_update), ("update", update),
                                               ("cohesive", cohesive))}
-    return {"bulk": t["bulk"], "cohesive": t["cohesive"],
-            "update": max(0.0, t["fused"] - t["bulk_owned"]) + t["other"]}
+    return {"bulk": max(0.0, t["both"] - t["update"]), "update": t["update"],
+            "cohesive": t["cohesive"]}
 
 
 def run_benchmark(steps: int = DEFAULT_STEPS, threads: list[int] | None = None) -> dict:

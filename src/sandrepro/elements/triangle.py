@@ -408,44 +408,6 @@ def viscous_step_work(visc_state, e, qt, area, adot, dt):
 
 
 @numba.njit(cache=True, fastmath=FASTMATH, inline="always")
-def store_corners(a, i, j, k, a1x, a1y, a2x, a2y, a3x, a3y):
-    """Write the 2-vectors of corners ``i, j, k`` into the (n, 2) nodal array ``a``."""
-    a[i, 0] = a1x
-    a[i, 1] = a1y
-    a[j, 0] = a2x
-    a[j, 1] = a2y
-    a[k, 0] = a3x
-    a[k, 1] = a3y
-
-
-@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
-def kick_drift_triangle(x, v, force, inv_mass, dt, i, j, k):
-    """Central-difference update of the corners ``i, j, k`` of an owned triangle.
-
-    ``v += dt * force * inv_mass``, then ``x += dt * v`` (mm/s, mm), written to ``v``
-    and ``x``; returns the new ``(x1, y1, x2, y2, x3, y3, vx1, vy1, vx2, vy2, vx3,
-    vy3)``. Keep the statement order (all velocities, all positions, then the
-    stores): with reassociation allowed (``FASTMATH``) LLVM orders the terms of a sum
-    by the order of their loads, so another order changes the last bits of the forces.
-    """
-    vx1 = v[i, 0] + dt * force[i, 0] * inv_mass[i, 0]
-    vy1 = v[i, 1] + dt * force[i, 1] * inv_mass[i, 1]
-    vx2 = v[j, 0] + dt * force[j, 0] * inv_mass[j, 0]
-    vy2 = v[j, 1] + dt * force[j, 1] * inv_mass[j, 1]
-    vx3 = v[k, 0] + dt * force[k, 0] * inv_mass[k, 0]
-    vy3 = v[k, 1] + dt * force[k, 1] * inv_mass[k, 1]
-    x1 = x[i, 0] + dt * vx1
-    y1 = x[i, 1] + dt * vy1
-    x2 = x[j, 0] + dt * vx2
-    y2 = x[j, 1] + dt * vy2
-    x3 = x[k, 0] + dt * vx3
-    y3 = x[k, 1] + dt * vy3
-    store_corners(v, i, j, k, vx1, vy1, vx2, vy2, vx3, vy3)
-    store_corners(x, i, j, k, x1, y1, x2, y2, x3, y3)
-    return x1, y1, x2, y2, x3, y3, vx1, vy1, vx2, vy2, vx3, vy3
-
-
-@numba.njit(cache=True, fastmath=FASTMATH, inline="always")
 def scatter_triangle(x, v, triangles, grad, vol, material_id, lame_table, visc, force,
                      visc_state, dt, e):
     """Forces of triangle ``e`` subtracted from ``force``; its state stored.
@@ -706,74 +668,6 @@ def internal_forces(x, v, triangles, grad, vol, material_id, lame_table, visc, c
 
 
 @numba.njit(cache=True, parallel=True, fastmath=FASTMATH)
-def owned_update_and_forces(x, v, force, inv_mass, dt, triangles, grad, vol, material_id,
-                            lame_table, visc, n_owned, visc_state):
-    """Kick, drift and bulk forces of the triangles that own their nodes, in one pass.
-
-    For triangles ``0 .. n_owned - 1`` every node belongs to that triangle only (a
-    particle mesh after cohesive insertion), so one parallel loop over them can
-    finish the previous step for their nodes and start the next without races::
-
-        v += dt * force * inv_mass;  x += dt * v           (the central-difference update)
-        force = -f_int(x, v)                                (stored, not added)
-
-    which saves a separate pass over the nodal arrays. The cohesive and contact
-    kernels then add into ``force`` as usual.
-
-    Parameters
-    ----------
-    x, v, force : (n, 2) float64
-        Positions (mm), mid-step velocities (mm/s), total nodal forces (N) of the
-        previous evaluation on entry; updated positions and velocities and the new
-        bulk force on exit (for the nodes of these triangles only).
-    inv_mass : (n, 2) float64
-        ``1 / m`` per dof, 0 on fixed and prescribed dofs (whose velocity must be set
-        beforehand).
-    dt : float, s.
-    triangles ... visc : as in :func:`internal_forces` (the owned triangles first).
-    n_owned : int
-    visc_state : (m, 2) float64, as in :func:`internal_forces`.
-
-    Returns
-    -------
-    strain_energy, viscous_power, viscous_work : float
-        As :func:`internal_forces`, over the owned triangles.
-
-    Notes
-    -----
-    numpy equivalent: ``nodes = triangles[:n_owned].ravel(); v[nodes] += dt *
-    force[nodes] * inv_mass[nodes]; x[nodes] += dt * v[nodes]; force[nodes] = 0``
-    followed by :func:`internal_forces` over the owned triangles.
-    """
-    energy = 0.0
-    power = 0.0
-    work = 0.0
-    if n_owned == 0:  # no parallel region for nothing (the wheel-rail runs have none)
-        return energy, power, work
-    for e in prange(n_owned):
-        i = triangles[e, 0]
-        j = triangles[e, 1]
-        k = triangles[e, 2]
-        x1, y1, x2, y2, x3, y3, vx1, vy1, vx2, vy2, vx3, vy3 = kick_drift_triangle(
-            x, v, force, inv_mass, dt, i, j, k)
-        mat = material_id[e]
-        r = triangle_force(x1, y1, x2, y2, x3, y3, vx1, vy1, vx2, vy2, vx3, vy3,
-                           grad[e, 0], grad[e, 1], grad[e, 2], grad[e, 3], grad[e, 4],
-                           grad[e, 5], vol[e], lame_table[mat, 0], lame_table[mat, 1],
-                           visc[e, 0], visc[e, 1])
-        force[i, 0] = -r[0]
-        force[i, 1] = -r[1]
-        force[j, 0] = -r[2]
-        force[j, 1] = -r[3]
-        force[k, 0] = -r[4]
-        force[k, 1] = -r[5]
-        work += viscous_step_work(visc_state, e, r[8], r[9], r[10], dt)
-        energy += r[6]
-        power += r[7]
-    return energy, power, work
-
-
-@numba.njit(cache=True, parallel=True, fastmath=FASTMATH)
 def kick_drift_levels(x, v, f, inv_mass, dt, node_level, step, serial=False):
     """Central-difference update with a cadence per node (multi-time-step integration).
 
@@ -852,9 +746,8 @@ def order_triangles(triangles: np.ndarray, n_nodes: int):
     colour_ptr : (n_colours + 2,) int64
         ``[0, n_owned, ...]``: block 0 holds the owned triangles (no node shared
         with any other triangle; possibly empty), the following blocks are greedy
-        colours of the remaining triangles.
-    other_nodes : (p,) int64
-        Nodes that belong to no owned triangle (updated by a separate pass).
+        colours of the remaining triangles. Every block is race-free for a parallel
+        loop.
     """
     tri = np.ascontiguousarray(triangles, dtype=np.int64)
     count = np.bincount(tri.ravel(), minlength=n_nodes)
@@ -864,9 +757,7 @@ def order_triangles(triangles: np.ndarray, n_nodes: int):
     rest_order, rest_ptr = greedy_colouring(tri[rest_idx], n_nodes)
     order = np.concatenate([own_idx, rest_idx[rest_order]]).astype(np.int64)
     ptr = np.concatenate([[0], own_idx.size + rest_ptr]).astype(np.int64)
-    in_owned = np.zeros(n_nodes, bool)
-    in_owned[tri[own_idx].ravel()] = True
-    return order, ptr, np.flatnonzero(~in_owned).astype(np.int64)
+    return order, ptr
 
 
 @numba.njit(cache=True)

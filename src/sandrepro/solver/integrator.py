@@ -16,10 +16,8 @@ only with a wheel), then :func:`complete_step`:
 
 1. prescribed dofs get the mid-step velocity of their ramped velocity;
 2. the platens move (first half of their trapezoidal work);
-3. :func:`update_and_forces`: kick and drift of every dof fused with the bulk forces of
-   the triangles that own their nodes (``bulk.n_owned`` of them), then the kick and
-   drift of the other nodes and the forces of the shared-node triangles by colour,
-   then the cohesive forces (by colour) and the platen contact;
+3. :func:`update_and_forces`: kick and drift of every dof, then the bulk forces of the
+   triangles by colour, then the cohesive forces (by colour) and the platen contact;
 4. with a wheel (:data:`WheelStep`): the wheel moves, the faces of the cohesive
    elements deleted in this step open, then the node-to-segment and wheel contact
    forces and the preload damping are added;
@@ -40,12 +38,12 @@ drifts, then :func:`slow_forces` evaluates the triangles of the levels due at ``
 With one numba thread (``bulk.serial``, set by :func:`advance`) the loops of step 3 run
 without parallel regions; the forces are the same bit for bit.
 
-The nodal forces are summed in a fixed order: bulk (owned triangles, then the colours),
-cohesive, platens, segment contact, wheel contact, damping, loads. A model prepared with
-``fuse_owned=False`` (:class:`~sandrepro.solver.solver.Solver`) has ``n_owned = 0``,
-every node among the "other" nodes and the owned triangles as the first colour: the
-same sums in the same order without the fused pass (the wheel-rail runs use it, so their
-histories stay those of the unfused loop they were computed with).
+The nodal forces are summed in a fixed order: bulk (the triangles that own their nodes
+as the first colour, then the other colours), cohesive, platens, segment contact, wheel
+contact, damping, loads. Every model takes this one path: a fused pass that kicked and
+drifted the nodes of the owned triangles together with their forces (the default of the
+verification cases and ``bench solver`` until 2026-12) was slower than the kick-drift
+pass plus the blocked triangle loop (docs/performance.md).
 
 Time integration (leapfrog form of central differences)
 -------------------------------------------------------
@@ -111,7 +109,7 @@ from sandrepro.solver.wheel_contact import (
 # for the one-thread loop): build it again whenever one of those changes.
 Bulk = namedtuple(
     "Bulk",
-    "triangles grad vol material_id lame visc colour_ptr shared_ptr n_owned other_nodes "
+    "triangles grad vol material_id lame visc colour_ptr "
     "inv_mass mass node_level slow_ptr level_colour_ptr serial constants",
 )
 Boundary = namedtuple(
@@ -137,32 +135,34 @@ TRAVEL_REACHED = 1
 
 
 @numba.njit(cache=True, parallel=True, fastmath=FASTMATH)
-def kick_drift_nodes(x, v, f, inv_mass, dt, nodes, serial=False):
-    """``v += dt f / m; x += dt v; f = 0`` for ``nodes`` (those owned by no triangle).
+def kick_drift_nodes(x, v, f, inv_mass, dt, serial=False):
+    """``v += dt f / m; x += dt v; f = 0`` for every dof (central differences, one rate).
 
-    ``1/m = 0`` on fixed and prescribed dofs, so their velocity is unchanged here.
-    numpy equivalent: ``v[nodes] += dt * f[nodes] * inv_mass[nodes];
-    x[nodes] += dt * v[nodes]; f[nodes] = 0``.
+    ``x`` (mm), ``v`` (mm/s), ``f`` (N) and ``inv_mass`` (1/t) are (n, 2) C-contiguous;
+    ``1/m = 0`` on fixed and prescribed dofs, so their velocity is unchanged here. One
+    flat loop over the ``2 n`` dofs, which LLVM vectorises (a loop over a node index
+    array took 4-5 times as long, 0.26 against 0.05 ms for 54,768 nodes); the
+    arithmetic per dof is the same.
     """
+    xr = x.reshape(-1)
+    vr = v.reshape(-1)
+    fr = f.reshape(-1)
+    mr = inv_mass.reshape(-1)
     if serial:  # one thread: no parallel region (the same arithmetic)
-        for q in range(nodes.shape[0]):
-            kick_drift_node(x, v, f, inv_mass, dt, nodes[q])
+        for k in range(xr.shape[0]):
+            kick_drift_dof(xr, vr, fr, mr, dt, k)
         return
-    for q in prange(nodes.shape[0]):
-        kick_drift_node(x, v, f, inv_mass, dt, nodes[q])
+    for k in prange(xr.shape[0]):
+        kick_drift_dof(xr, vr, fr, mr, dt, k)
 
 
 @numba.njit(cache=True, fastmath=FASTMATH, inline="always")
-def kick_drift_node(x, v, f, inv_mass, dt, i):
-    """:func:`kick_drift_nodes` for node ``i``."""
-    vx = v[i, 0] + dt * f[i, 0] * inv_mass[i, 0]
-    vy = v[i, 1] + dt * f[i, 1] * inv_mass[i, 1]
-    v[i, 0] = vx
-    v[i, 1] = vy
-    x[i, 0] += dt * vx
-    x[i, 1] += dt * vy
-    f[i, 0] = 0.0
-    f[i, 1] = 0.0
+def kick_drift_dof(x, v, f, inv_mass, dt, k):
+    """:func:`kick_drift_nodes` for dof ``k`` of the flat arrays."""
+    vk = v[k] + dt * f[k] * inv_mass[k]
+    v[k] = vk
+    x[k] += dt * vk
+    f[k] = 0.0
 
 
 @numba.njit(cache=True)
@@ -322,27 +322,35 @@ def slow_forces(bulk, st, acc, dt, step):
 def update_and_forces(bulk, coh, pl, st, acc, dt):
     """Kick-drift of every dof and the bulk, cohesive and platen forces at the new positions.
 
-    Owned triangles: fused update + forces
-    (:func:`sandrepro.elements.triangle.owned_update_and_forces`); the other nodes:
-    :func:`kick_drift_nodes`, then the shared-node triangles by colour. Prescribed
+    :func:`update_and_bulk_forces`, then the cohesive elements and platens. Prescribed
     velocities must be set in ``st.v`` beforehand. Returns the viscous work of the
+    step (mJ).
+    """
+    e_strain, visc_work = update_and_bulk_forces(bulk, st, acc, dt)
+    return cohesive_and_platen_forces(coh, pl, st, acc, e_strain, visc_work, bulk.serial)
+
+
+@numba.njit(cache=True)
+def update_and_bulk_forces(bulk, st, acc, dt):
+    """Kick-drift of every dof, then the bulk forces at the new positions.
+
+    The kick and drift of every node (:func:`kick_drift_nodes`, or with subcycling
+    :func:`~sandrepro.elements.triangle.kick_drift_levels`), then the triangles by
+    colour (:func:`bulk_forces`) and those of the subcycled levels due now
+    (:func:`slow_forces`). Returns the strain energy (mJ) and the viscous work of the
     step (mJ).
     """
     x = st.x
     v = st.v
     f = st.f
-    e1, _, w1 = bk.owned_update_and_forces(x, v, f, bulk.inv_mass, dt, bulk.triangles,
-                                           bulk.grad, bulk.vol, bulk.material_id, bulk.lame,
-                                           bulk.visc, bulk.n_owned, st.visc_state)
     if bulk.node_level.shape[0] == 0:
-        kick_drift_nodes(x, v, f, bulk.inv_mass, dt, bulk.other_nodes, bulk.serial)
+        kick_drift_nodes(x, v, f, bulk.inv_mass, dt, bulk.serial)
     else:
         bk.kick_drift_levels(x, v, f, bulk.inv_mass, dt, bulk.node_level, int(acc[ACC_STEP]),
                              bulk.serial)
-    e2, _, w2 = bulk_forces(bulk, st, bulk.shared_ptr, dt)
+    e2, _, w2 = bulk_forces(bulk, st, bulk.colour_ptr, dt)
     e3, w3 = slow_forces(bulk, st, acc, dt, int(acc[ACC_STEP]) + 1)
-    return cohesive_and_platen_forces(coh, pl, st, acc, e1 + e2 + e3, w1 + w2 + w3,
-                                      bulk.serial)
+    return e2 + e3, w2 + w3
 
 
 # ----------------------------------------------------------------------------

@@ -149,11 +149,6 @@ class Solver:
         ``safety * dt_e`` is below it gets its density scaled by
         ``(target / (safety dt_e))^2``; if the cohesive or contact springs still
         limit, all densities are scaled uniformly until they do not.
-    fuse_owned : bool
-        Fuse the update of the nodes of the triangles that own their nodes with their
-        bulk forces (one pass, the default). ``False`` updates every node in one pass
-        and computes the owned triangles as the first colour: the same nodal sums in
-        the same order, as the wheel-rail runs were computed.
 
     Attributes
     ----------
@@ -175,8 +170,7 @@ class Solver:
 
     def __init__(self, model: Model, safety: float = DEFAULT_SAFETY, dt: float | None = None,
                  mass_scaling_dt: float | None = None, allow_unstable: bool = False,
-                 threads: int | None = None, fuse_owned: bool = True,
-                 node_level: np.ndarray | None = None):
+                 threads: int | None = None, node_level: np.ndarray | None = None):
         self.model = model
         self.threads = threads
         self.safety = float(safety)
@@ -185,12 +179,10 @@ class Solver:
         if nl.size != model.n_nodes or (nl < 0).any() or (nl >= MAX_LEVELS).any():
             raise ValueError(f"node_level needs one level in 0..{MAX_LEVELS - 1} per node "
                              f"({model.n_nodes})")
-        if fuse_owned and (nl > 0).any():
-            raise ValueError("subcycled nodes need fuse_owned=False")
         #: Level of each node (it steps at ``2^l dt``; 0 = every step).
         self.node_level = nl
         level = bk.cadence_levels(model.triangles, nl)
-        tri_ptr, other_nodes, coh_ptr, slow_ptr, level_colour_ptr = self._order_elements(level)
+        tri_ptr, coh_ptr, slow_ptr, level_colour_ptr = self._order_elements(level)
         tri = model.triangles[self.tri_order]
         mat_id = model.material_id[self.tri_order]
         grad, area, length = bk.reference_geometry(model.nodes, tri)
@@ -210,11 +202,7 @@ class Solver:
         lame = np.array([bk.lame(E, nu) for E, nu in model.materials[:, :2]]).reshape(-1, 2)
         visc = bk.viscosity_coefficients(length, mat_id, model.materials, self.density, t,
                                          b1, b2)
-        if fuse_owned:
-            owned = (tri_ptr[1:].copy(), int(tri_ptr[1]), other_nodes)
-        else:
-            owned = (tri_ptr.copy(), 0, np.arange(model.n_nodes, dtype=np.int64))
-        self.bulk = Bulk(tri, grad, area * t, mat_id, lame, visc, tri_ptr, *owned, inv_mass,
+        self.bulk = Bulk(tri, grad, area * t, mat_id, lame, visc, tri_ptr, inv_mass,
                          mass, nl if (nl > 0).any() else np.zeros(0, np.int64), slow_ptr,
                          level_colour_ptr, False,
                          bk.element_constants(grad, area * t, mat_id, lame, visc))
@@ -228,7 +216,6 @@ class Solver:
             coh_ptr, model.cohesive_set[self.coh_order], COHESIVE_CHUNK)
         self.coh = Cohesive(coh, self.coh_params, chunk_ptr, colour_chunk, chunk_set)
         self.pl = _planes(model.planes)
-        self.n_owned_triangles = int(self.bulk.n_owned)
         self.n_tri_colours = int(tri_ptr.size - 2)  # colours of the shared-node triangles
         self.n_coh_colours = int(coh_ptr.size - 1)
         self.timing = {"bulk": 0.0, "cohesive": 0.0, "run": 0.0}
@@ -239,13 +226,13 @@ class Solver:
 
         Triangles of ``level`` > 0 (subcycled) come after the others, by level, each level
         coloured on its own. Sets ``tri_order``, ``coh_order`` and ``coh_params``; returns
-        the triangle colour pointer (level 0), the nodes of no owned triangle, the cohesive
-        colour pointer, and the colour pointer and level of each subcycled colour.
+        the triangle colour pointer (level 0), the cohesive colour pointer, and the colour
+        pointer and level of each subcycled colour.
         """
         model = self.model
         n = model.n_nodes
         fast = np.flatnonzero(level == 0)
-        order, tri_ptr, other_nodes = bk.order_triangles(model.triangles[fast], n)
+        order, tri_ptr = bk.order_triangles(model.triangles[fast], n)
         parts, slow_ptr, level_colour_ptr = [fast[order]], [fast.size], [0, 0]
         for lv in range(1, MAX_LEVELS):
             idx = np.flatnonzero(level == lv)
@@ -263,7 +250,7 @@ class Solver:
             self.coh_order[coh_ptr[c]:coh_ptr[c + 1]] = blk[
                 np.argsort(model.cohesive_set[blk], kind="stable")]
         self.coh_params = _params_table(model.cohesive_params)
-        return tri_ptr, other_nodes, coh_ptr, slow_ptr, level_colour_ptr
+        return tri_ptr, coh_ptr, slow_ptr, level_colour_ptr
 
     def _masses(self, tri, mat_id, coh, mass_scaling_dt):
         """Lumped masses (t) and element stable increments (s), mass-scaled to a target.

@@ -300,8 +300,7 @@ def wave_speed(E: float = QUARTZ["E"], nu: float = QUARTZ["nu"], rho: float = QU
     solver = Solver(model)
     if subcycled_beyond is not None:
         node_level = np.where(nodes[:, 0] > subcycled_beyond, level, 0).astype(np.int64)
-        solver = Solver(model, dt=solver.dt / 2 ** level, fuse_owned=False,
-                        node_level=node_level)
+        solver = Solver(model, dt=solver.dt / 2 ** level, node_level=node_level)
     lam, mu = lame(E, nu)
     c_ref = math.sqrt((lam + 2 * mu) / rho)
     t_end = (stations[1] + 0.5 * (length - stations[1])) / c_ref

@@ -133,7 +133,7 @@ def build(config: dict, case: str | Case | None, operation: str | None = None, *
         bulk_viscosity=tuple(sim["bulk_viscosity"]),
     )
     zeta = float(sim["contact_damping"])
-    probe = Solver(model, safety=safety, mass_scaling_dt=target, fuse_owned=False)
+    probe = Solver(model, safety=safety, mass_scaling_dt=target)
     penalty = contact_penalties(probe, float(sim["contact_penalty_scale"]))
     contact_node = np.zeros(n, bool)
     contact_node[rail.top_nodes] = True
@@ -203,8 +203,7 @@ def _solver(model: Model, probe: Solver, penalty, springs: float, zeta: float, s
 
     Each node may carry ``springs`` contact springs of its penalty at once. A damped
     spring (ratio ``zeta``) is stable for ``dt <= (2 / omega) (sqrt(1 + zeta^2) - zeta)``.
-    The wheel-rail runs keep the unfused update (``fuse_owned=False``). With
-    ``max_level`` > 0 the nodes step at their own increments
+    With ``max_level`` > 0 the nodes step at their own increments
     (:func:`~sandrepro.elements.triangle.subcycling_levels`, ``safety`` times the stable
     increment of the triangles around them), except those marked in ``keep_level0``
     (the contact nodes: the rail's top and the particles').
@@ -220,8 +219,7 @@ def _solver(model: Model, probe: Solver, penalty, springs: float, zeta: float, s
         dt_e[probe.tri_order] = probe.triangle_increments()
         level, _ = bk.subcycling_levels(model.triangles, safety * dt_e, dt, max_level,
                                         model.n_nodes, keep_level0)
-    solver = Solver(model, safety=safety, dt=dt, mass_scaling_dt=target, fuse_owned=False,
-                    node_level=level)
+    solver = Solver(model, safety=safety, dt=dt, mass_scaling_dt=target, node_level=level)
     return solver, dt_contact
 
 
