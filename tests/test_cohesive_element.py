@@ -376,7 +376,7 @@ def test_blocked_kernel_equals_the_one_by_one_loop_bit_for_bit():
     from sandrepro.elements.cohesive import BLOCK
     from sandrepro.geometry.particles import mesh_ellipse
 
-    nodes, tri = mesh_ellipse(1.0, 1.0, 0.1)
+    nodes, tri = mesh_ellipse(2.0, 2.0, 0.1)
     mesh = insert_cohesive(nodes, tri)
     conn = mesh.cohesive
     m = conn.shape[0]
@@ -401,7 +401,8 @@ def test_blocked_kernel_equals_the_one_by_one_loop_bit_for_bit():
         assert np.array_equal(u, w)
     grew = (b[2] > damage).any(axis=1)
     elastic = (b[2] == 0.0).all(axis=1) & ~deleted
-    assert m > 2 * BLOCK and sums_b[1] >= 1 and grew.sum() > 50 and elastic.sum() > 100
+    assert m > 8 * BLOCK and sums_b[1] >= 1 and grew.sum() > 200 and elastic.sum() > 400
+    assert m % BLOCK != 0  # a partial last block
 
 
 @numba.njit(fastmath={"contract"})

@@ -47,8 +47,11 @@ Tractions, damage and energies per point come from
 The helpers :func:`midline`, :func:`pair_openings` and :func:`add_pair_forces` are
 inlined too (``inline="always"``, the kernel's fast-math flags).
 
-Performance: one thread, 26 885 elements, 2-core Xeon VM: about 0.62 ms per call with
-all elements elastic, about 1.5 ms with every point softening (worst case). The law is
+Performance: :func:`cohesive_forces` works in blocks of :data:`BLOCK` elements
+(:func:`cohesive_forces_blocked`): a vectorised elastic trial for the whole block, the full
+law (:func:`element_update`) only where the trial flags it, the results those of the
+one-by-one loop bit for bit. One thread, the 27,227 elements of ``bench solver``'s disc, all
+elastic: about 25 ns per element (39.5 ns one by one; docs/performance.md). The law is
 compiled into these kernels; numba's cache is keyed on the whole package
 (:mod:`sandrepro.numba_cache`), so an edit of the law recompiles them.
 """
