@@ -368,41 +368,60 @@ def test_verify_cohesive_single_takes_overrides_and_one_angle():
         verify.run("cohesive-single", mix=120)
 
 
-def test_blocked_kernel_equals_the_one_by_one_loop_bit_for_bit():
+def _bits(a):
+    """The bit patterns of a float array (tells -0.0 from 0.0 and NaNs apart)."""
+    return np.ascontiguousarray(a, dtype=np.float64).view(np.uint64)
+
+
+@pytest.mark.parametrize("damage_delete", [None, 0.0])
+def test_blocked_kernel_equals_the_one_by_one_loop_bit_for_bit(damage_delete):
     """``cohesive_forces`` (blocks: a vectorised elastic trial, the full law where flagged)
     gives the forces, states and sums of a one-by-one loop over ``element_update``, bit for
-    bit, on a mix of elastic, softening, damaged, deleted, failing and degenerate elements
-    (more than two blocks)."""
+    bit, on a mix of elastic, softening, damaged, deleted, failing and degenerate elements,
+    undamaged points whose history alone is past onset, damage exactly 1 at one point and
+    -0.0 damage, over eight full blocks and a partial one; and with a deletion threshold
+    of 0 (every element deleted at once, unflagged ones included)."""
     from sandrepro.elements.cohesive import BLOCK
     from sandrepro.geometry.particles import mesh_ellipse
 
     nodes, tri = mesh_ellipse(2.0, 2.0, 0.1)
     mesh = insert_cohesive(nodes, tri)
-    conn = mesh.cohesive
-    m = conn.shape[0]
+    m = 8 * BLOCK + 39
+    assert mesh.cohesive.shape[0] >= m
+    conn = mesh.cohesive[:m]
+    params = params_array(damage_delete=damage_delete)
     rng = np.random.default_rng(5)
-    x = mesh.nodes + 2e-4 * rng.standard_normal(mesh.nodes.shape)  # onset: 4e-4 mm
+    x = mesh.nodes + 2e-4 * rng.standard_normal(mesh.nodes.shape)  # onset: 3.8-4.0e-4 mm
     x[conn[7]] = x[conn[7, 0]]  # a degenerate element (zero mid-line)
     damage = np.where(rng.random((m, 2)) < 0.1, rng.random((m, 2)), 0.0)
-    damage[11] = 1.0 - 1e-10  # fails now if it opens at all
+    damage[11] = 1.0 - 1e-10  # past the default threshold: deleted whatever its opening
     x[conn[11, 2:]] += 0.01
+    damage[13] = (1.0, 0.0)  # one point fully damaged
+    damage[17] = (-0.0, -0.0)
     history = np.where(damage > 0.0, 1e-3, 0.0) + np.where(rng.random((m, 2)) < 0.2, 3e-4, 0.0)
+    history[200:260] = 4.5e-4  # undamaged, past onset by its history only
+    damage[200:260] = 0.0
+    x[conn[200:260, 2:]] = x[conn[200:260, 1::-1]]  # closed: small openings
     deleted = rng.random(m) < 0.05
-    deleted[[7, 11]] = False
+    deleted[[7, 11, 13, 17]] = False
     dissipated = rng.random(m)
     a = [deleted.astype(np.uint8), history.copy(), damage.copy(), dissipated.copy()]
     b = [deleted.astype(np.uint8), history.copy(), damage.copy(), dissipated.copy()]
-    f_a, f_b = np.ones_like(x), np.ones_like(x)
-    sums_a = cohesive_forces(x, conn, a[0], a[1], a[2], P, f_a, a[3])
-    sums_b = _one_by_one(x, conn, b[0], b[1], b[2], P, f_b, b[3])
-    assert sums_a == sums_b
-    assert np.array_equal(f_a, f_b)
-    for u, w in zip(a, b):
-        assert np.array_equal(u, w)
+    f_a, f_b = np.zeros_like(x), np.zeros_like(x)
+    sums_a = cohesive_forces(x, conn, a[0], a[1], a[2], params, f_a, a[3])
+    sums_b = _one_by_one(x, conn, b[0], b[1], b[2], params, f_b, b[3])
+    assert _bits(sums_a[0]) == _bits(sums_b[0]) and sums_a[1] == sums_b[1]
+    assert np.array_equal(_bits(f_a), _bits(f_b))
+    assert np.array_equal(a[0], b[0])
+    for u, w in zip(a[1:], b[1:]):
+        assert np.array_equal(_bits(u), _bits(w))
+    if damage_delete is not None:
+        assert b[0].sum() == m - 1 and not b[0][7]  # all but the degenerate one
+        return
     grew = (b[2] > damage).any(axis=1)
     elastic = (b[2] == 0.0).all(axis=1) & ~deleted
-    assert m > 8 * BLOCK and sums_b[1] >= 1 and grew.sum() > 200 and elastic.sum() > 400
-    assert m % BLOCK != 0  # a partial last block
+    assert sums_b[1] >= 1 and grew.sum() > 200 and elastic.sum() > 400
+    assert (b[2][200:260] > 0.0).any()  # the history-only points softened
 
 
 @numba.njit(fastmath={"contract"})

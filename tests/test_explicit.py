@@ -274,5 +274,6 @@ def test_flat_kick_drift_equals_the_per_node_update_bit_for_bit():
     for serial in (True, False):
         out = [x.copy(), v.copy(), f.copy()]
         kick_drift_nodes(*out, inv_mass, 1e-8, serial)
-        assert all(np.array_equal(a, b) for a, b in zip(out, ref))
+        assert all(np.array_equal(a.view(np.uint64), b.view(np.uint64))
+                   for a, b in zip(out, ref))
     assert not np.array_equal(ref[0], x) and np.all(ref[2] == 0.0)

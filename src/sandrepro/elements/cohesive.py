@@ -248,7 +248,12 @@ def block_buffer() -> np.ndarray:
 
 @numba.njit(cache=True)
 def gather_block(x, cohesive, history, damage, s, n, buf):
-    """Copy the positions, histories and damages of elements ``s .. s + n - 1`` into ``buf``."""
+    """Copy the positions (mm), histories (mm) and damages (-) of elements ``s .. s + n - 1``.
+
+    Into rows 0-11 of ``buf`` (:data:`BLOCK_ROWS`), the first ``n`` entries of each row.
+    numpy equivalent: rows 0-7 ``x[cohesive[s:s+n]].reshape(n, 8).T``, rows 8-9
+    ``history[s:s+n].T``, rows 10-11 ``damage[s:s+n].T``.
+    """
     for q in range(n):
         e = s + q
         i1 = cohesive[e, 0]
@@ -296,14 +301,15 @@ def elastic_point(d_n, d_s, d_max_old, damage_old, k_n, k_s, n_max, s_max):
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath={"contract"})
-def block_trial(buf, n, k_n, k_s, n_max, s_max, thick):
+def block_trial(buf, n, k_n, k_s, n_max, s_max, thick, d_delete):
     """Forces, energy and histories of the ``n`` gathered elements, as if none softened.
 
     One loop over the contiguous rows of ``buf`` (:data:`BLOCK_ROWS`), which LLVM
     vectorises: the kinematics of :func:`midline_of` and :func:`pair_openings_of`, the
     tractions of :func:`elastic_point` and the forces of :func:`pair_forces`, the same
     operations as :func:`element_update`. An element is flagged (row 23) where these are
-    not its update: a damaged point, a point past onset, or a degenerate mid-line.
+    not its update: a damaged point, a point past onset, a degenerate mid-line, or damages
+    at the deletion threshold ``d_delete`` (-) already (a threshold of 0 or below).
     ``error_model="numpy"``: a degenerate element divides by zero here harmlessly (it is
     flagged).
     """
@@ -331,7 +337,8 @@ def block_trial(buf, n, k_n, k_s, n_max, s_max, thick):
         ee = 0.5 * w * (tn1 * dn1 + ts1 * ds1 + tn2 * dn2 + ts2 * ds2)
         f = pair_forces(w, ee, inv_length, frame, (tn1, ts1, dn1, ds1),
                         (tn2, ts2, dn2, ds2))
-        full = (onset1 | onset2 | (dmg1 != 0.0) | (dmg2 != 0.0) | (length <= MIN_LENGTH))
+        full = (onset1 | onset2 | (dmg1 != 0.0) | (dmg2 != 0.0) | (length <= MIN_LENGTH)
+                | ((dmg1 >= d_delete) & (dmg2 >= d_delete)))
         # written out: a loop over the tuple's items leaves the loop scalar
         buf[o + q] = f[0]
         buf[o + BLOCK + q] = f[1]
@@ -357,8 +364,10 @@ def cohesive_forces_blocked(x, cohesive, deleted, history, damage, params, force
     (:func:`block_trial`), and written back in element order: an element the trial
     flagged takes the full law there (:func:`element_update`, which reads only positions
     and its own state), every other one its trial forces and histories. The trial is the
-    full law's operations for a point whose damage does not grow, so forces, states and
-    the energy sum are those of the one-by-one loop bit for bit (a test compares them).
+    full law's operations for a point whose damage does not grow, compiled with the same
+    flags; that LLVM then rounds the vectorised loop as the scalar law is not guaranteed but
+    verified: forces, states and the energy sum equal the one-by-one loop's bit for bit in
+    tests/test_cohesive_element.py and on full paper runs (docs/performance.md).
     """
     k_n, k_s, n_max, s_max, g_n, g_s, eta, thick, d_delete = kernel_parameters(params)
     energy = 0.0
@@ -368,7 +377,7 @@ def cohesive_forces_blocked(x, cohesive, deleted, history, damage, params, force
     for s in range(0, m, BLOCK):
         n = min(BLOCK, m - s)
         gather_block(x, cohesive, history, damage, s, n, buf)
-        block_trial(buf, n, k_n, k_s, n_max, s_max, thick)
+        block_trial(buf, n, k_n, k_s, n_max, s_max, thick, d_delete)
         for q in range(n):
             e = s + q
             if deleted[e]:

@@ -138,11 +138,12 @@ TRAVEL_REACHED = 1
 def kick_drift_nodes(x, v, f, inv_mass, dt, serial=False):
     """``v += dt f / m; x += dt v; f = 0`` for every dof (central differences, one rate).
 
-    ``x`` (mm), ``v`` (mm/s), ``f`` (N) and ``inv_mass`` (1/t) are (n, 2) C-contiguous;
-    ``1/m = 0`` on fixed and prescribed dofs, so their velocity is unchanged here. One
-    flat loop over the ``2 n`` dofs, which LLVM vectorises (a loop over a node index
-    array took 4-5 times as long, 0.26 against 0.05 ms for 54,768 nodes); the
-    arithmetic per dof is the same.
+    ``x`` (mm), ``v`` (mm/s), ``f`` (N) and ``inv_mass`` (1/t) are (n, 2) C-contiguous
+    (numba refuses others); ``dt`` in s. ``1/m = 0`` on fixed and prescribed dofs, so their
+    velocity is unchanged here. One flat loop over the ``2 n`` dofs, which LLVM vectorises
+    (a loop over a node index array took about 5 times as long: 0.26 against 0.05 ms for
+    54,768 nodes, timed alone); the arithmetic per dof is the same. numpy equivalent:
+    ``v += dt * f * inv_mass; x += dt * v; f[:] = 0``.
     """
     xr = x.reshape(-1)
     vr = v.reshape(-1)
@@ -219,8 +220,9 @@ def cohesive_by_colour(x, coh, st, serial=False):
         for ch in prange(ccp[col], ccp[col + 1]):
             s = cp[ch]
             e = cp[ch + 1]
-            en, nd = ce.cohesive_forces(x, conn[s:e], deleted[s:e], history[s:e], damage[s:e],
-                                     params[chunk_set[ch]], f, dissipated[s:e])
+            en, nd = ce.cohesive_forces(x, conn[s:e], deleted[s:e], history[s:e],
+                                        damage[s:e], params[chunk_set[ch]], f,
+                                        dissipated[s:e])
             energy += en
             newly += nd
     return energy, newly
