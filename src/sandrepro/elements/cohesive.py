@@ -246,7 +246,7 @@ def block_buffer() -> np.ndarray:
     return np.empty(BLOCK_ROWS * BLOCK)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=False)
 def gather_block(x, cohesive, history, damage, s, n, buf):
     """Copy the positions (mm), histories (mm) and damages (-) of elements ``s .. s + n - 1``.
 

@@ -445,7 +445,7 @@ BLOCK_ROWS = BLOCK_CORNERS + 11
 N_CONSTANTS = 11
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=False)
 def element_constants(grad, vol, material_id, lame_table, visc):
     """The per-triangle constants of :func:`triangle_force` as rows, for :func:`blocked_forces`.
 
@@ -467,7 +467,7 @@ def element_constants(grad, vol, material_id, lame_table, visc):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=False)
 def gather_corners(x, v, triangles, s, n, buf):
     """Copy the corner positions (mm) and velocities (mm/s) of triangles ``s .. s + n - 1``.
 
@@ -493,7 +493,7 @@ def gather_corners(x, v, triangles, s, n, buf):
         buf[11 * BLOCK + q] = v[k, 1]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", fastmath=False)
 def block_forces(buf, constants, s, n):
     """:func:`triangle_force` of the ``n`` gathered triangles ``s ..``; results into rows 12-22.
 
@@ -529,7 +529,7 @@ def block_forces(buf, constants, s, n):
         buf[o + 10 * BLOCK + q] = r[10]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=False)
 def scatter_block(buf, triangles, force, visc_state, dt, s, n, energy, power, work):
     """Subtract the block's forces from ``force``, store its viscous states, add its sums.
 
@@ -556,7 +556,7 @@ def scatter_block(buf, triangles, force, visc_state, dt, s, n, energy, power, wo
     return energy, power, work
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=False)
 def blocked_forces(x, v, triangles, constants, colour_ptr, force, visc_state, dt):
     """:func:`internal_forces` on one thread, in blocks of :data:`BLOCK` triangles.
 

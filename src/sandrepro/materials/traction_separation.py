@@ -115,6 +115,12 @@ PAPER_PARAMETERS = {
     "eta": 2.0,
 }
 
+#: Fast-math flags of every function of the law (contraction only). Set explicitly on each:
+#: numba compiles a function without flags of its own with the flags of its first caller
+#: and caches that, so a law function first called from a test (no flags) and one first
+#: called from the element kernel (contraction) would round differently.
+LAW_FASTMATH = {"contract"}
+
 #: Order of the entries of the ``params`` array that the element kernel takes.
 PARAMS_ORDER = ("k_n", "k_s", "N_max", "S_max", "G_n", "G_s", "eta", "thickness")
 
@@ -145,7 +151,7 @@ def params_array(
     return np.array(values, dtype=np.float64)
 
 
-@numba.njit(cache=True, inline="always", fastmath={"contract"})
+@numba.njit(cache=True, inline="always", fastmath=LAW_FASTMATH)
 def _mix_state(dp, ds, k_n, k_s, n_max, s_max, g_n, g_s, eta):
     """Mode-mix quantities for ``dp = <d_n> >= 0``, ``ds = |d_s|`` (mm), not both zero.
 
@@ -179,7 +185,7 @@ def _mix_state(dp, ds, k_n, k_s, n_max, s_max, g_n, g_s, eta):
     return k_eff, d_m0, d_mf, g_c, b
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=LAW_FASTMATH)
 def mixed_mode_openings(d_n, d_s, k_n, k_s, n_max, s_max, g_n, g_s, eta):
     """Onset and final effective openings for the mode mix of the opening (d_n, d_s).
 
@@ -222,7 +228,7 @@ def mixed_mode_openings(d_n, d_s, k_n, k_s, n_max, s_max, g_n, g_s, eta):
     return _mix_state(dp, ds, k_n, k_s, n_max, s_max, g_n, g_s, eta)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=LAW_FASTMATH)
 def damage_from_history(d_max, d_m0, d_mf):
     """Linear-softening damage (-) reached at history opening ``d_max`` (mm).
 
@@ -240,7 +246,7 @@ def damage_from_history(d_max, d_m0, d_mf):
     return d
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=LAW_FASTMATH)
 def dissipated_energy_density(damage, d_m0, d_mf, g_c):
     """Energy dissipated per unit area (N/mm) at damage (-) on a radial path.
 
@@ -258,7 +264,7 @@ def dissipated_energy_density(damage, d_m0, d_mf, g_c):
     return g_c * damage * d_m0 / den
 
 
-@numba.njit(cache=True, inline="always", fastmath={"contract"})
+@numba.njit(cache=True, inline="always", fastmath=LAW_FASTMATH)
 def traction(d_n, d_s, d_max_old, damage_old, k_n, k_s, n_max, s_max, g_n, g_s, eta):
     """Tractions and updated state at one integration point.
 
@@ -328,7 +334,7 @@ def traction(d_n, d_s, d_max_old, damage_old, k_n, k_s, n_max, s_max, g_n, g_s, 
     return t_n, t_s, d_max, damage, d_phi
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=LAW_FASTMATH)
 def elastic_energy_density(d_n, d_s, damage, k_n, k_s):
     """Recoverable energy per unit area (N/mm) at opening (d_n, d_s) mm and damage (-).
 
