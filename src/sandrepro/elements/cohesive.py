@@ -63,7 +63,12 @@ import math
 import numba
 import numpy as np
 
-from sandrepro.materials.traction_separation import traction
+from sandrepro.materials.traction_separation import (
+    opening_state,
+    past_onset,
+    secant_tractions,
+    traction,
+)
 
 #: Default damage (-) at which an element is deleted (all its integration points).
 DAMAGE_DELETE = 1.0 - 1e-9
@@ -277,26 +282,17 @@ def gather_block(x, cohesive, history, damage, s, n, buf):
 @numba.njit(cache=True, inline="always", fastmath={"contract"})
 def elastic_point(d_n, d_s, d_max_old, damage_old, k_n, k_s, n_max, s_max):
     """:func:`~sandrepro.materials.traction_separation.traction` of a point whose damage
-    does not grow: the same operations, without the softening branch.
+    does not grow: its helpers (``opening_state``, ``past_onset``, ``secant_tractions``),
+    without the softening branch.
 
     Returns ``(t_n, t_s, d_max, onset)``: the tractions (MPa) at the damage
     ``damage_old``, the updated history opening (mm), and ``True`` where the history
     opening is past the onset of the current mode mix (there the damage may grow and
     the full law must run).
     """
-    dp = max(d_n, 0.0)
-    dc = min(d_n, 0.0)
-    dm2 = dp * dp + d_s * d_s
-    d_max = d_max_old
-    if dm2 > d_max * d_max:
-        d_max = math.sqrt(dm2)
-    a = (k_n / n_max) * dp
-    b = (k_s / s_max) * d_s
-    f = a * a + b * b
-    onset = d_max * d_max * f > dm2
-    one_minus = 1.0 - damage_old
-    t_n = one_minus * k_n * dp + k_n * dc
-    t_s = one_minus * k_s * d_s
+    dp, dc, dm2, d_max = opening_state(d_n, d_s, d_max_old)
+    onset = past_onset(dp, d_s, dm2, d_max, k_n, k_s, n_max, s_max)
+    t_n, t_s = secant_tractions(dp, dc, d_s, damage_old, k_n, k_s)
     return t_n, t_s, d_max, onset
 
 

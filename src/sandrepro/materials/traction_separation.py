@@ -265,6 +265,44 @@ def dissipated_energy_density(damage, d_m0, d_mf, g_c):
 
 
 @numba.njit(cache=True, inline="always", fastmath=LAW_FASTMATH)
+def opening_state(d_n, d_s, d_max_old):
+    """Macaulay parts of the normal opening and the updated history, for :func:`traction`.
+
+    Returns ``(<d_n>, -<-d_n>, d_m^2, d_max)`` (mm, mm, mm^2, mm): ``d_max`` is the larger
+    of ``d_max_old`` and the current effective opening ``d_m``.
+    """
+    # Branch-free Macaulay brackets: the sign of d_n is unpredictable across elements.
+    dp = max(d_n, 0.0)
+    dc = min(d_n, 0.0)
+    dm2 = dp * dp + d_s * d_s
+    d_max = d_max_old
+    if dm2 > d_max * d_max:
+        d_max = math.sqrt(dm2)
+    return dp, dc, dm2, d_max
+
+
+@numba.njit(cache=True, inline="always", fastmath=LAW_FASTMATH)
+def past_onset(dp, d_s, dm2, d_max, k_n, k_s, n_max, s_max):
+    """Whether the history opening ``d_max`` (mm) is past the onset of the current mix.
+
+    Without square roots: with ``f = (k_n <d_n>/N)^2 + (k_s d_s/S)^2``,
+    ``d_m0 = d_m / sqrt(f)``, so ``d_max > d_m0 <=> d_max^2 f > d_m^2`` (false at
+    ``d_m = 0``); ``dp = <d_n>`` and ``dm2 = d_m^2`` as :func:`opening_state` returns them.
+    """
+    a = (k_n / n_max) * dp
+    b = (k_s / s_max) * d_s
+    f = a * a + b * b
+    return d_max * d_max * f > dm2
+
+
+@numba.njit(cache=True, inline="always", fastmath=LAW_FASTMATH)
+def secant_tractions(dp, dc, d_s, damage, k_n, k_s):
+    """Tractions ``(t_n, t_s)`` (MPa) at damage ``damage`` (-); compression is undamaged."""
+    one_minus = 1.0 - damage
+    return one_minus * k_n * dp + k_n * dc, one_minus * k_s * d_s
+
+
+@numba.njit(cache=True, inline="always", fastmath=LAW_FASTMATH)
 def traction(d_n, d_s, d_max_old, damage_old, k_n, k_s, n_max, s_max, g_n, g_s, eta):
     """Tractions and updated state at one integration point.
 
@@ -295,22 +333,11 @@ def traction(d_n, d_s, d_max_old, damage_old, k_n, k_s, n_max, s_max, g_n, g_s, 
         ``phi(damage) - phi(damage_old)`` (module docstring); 0 when the damage did not
         grow.
     """
-    # Branch-free Macaulay brackets: the sign of d_n is unpredictable across elements.
-    dp = max(d_n, 0.0)
-    dc = min(d_n, 0.0)
-    dm2 = dp * dp + d_s * d_s
-    d_max = d_max_old
-    if dm2 > d_max * d_max:
-        d_max = math.sqrt(dm2)
+    dp, dc, dm2, d_max = opening_state(d_n, d_s, d_max_old)
     damage = damage_old
     d_phi = 0.0
     if damage < 1.0:
-        # Onset test without square roots: with f = (k_n <d_n>/N)^2 + (k_s d_s/S)^2,
-        # d_m0 = d_m / sqrt(f), so d_max > d_m0 <=> d_max^2 f > d_m^2 (false at d_m = 0).
-        a = (k_n / n_max) * dp
-        b = (k_s / s_max) * d_s
-        f = a * a + b * b
-        if d_max * d_max * f > dm2:
+        if past_onset(dp, d_s, dm2, d_max, k_n, k_s, n_max, s_max):
             k_eff, d_m0, d_mf, g_c, ratio = _mix_state(
                 dp, abs(d_s), k_n, k_s, n_max, s_max, g_n, g_s, eta
             )
@@ -328,9 +355,7 @@ def traction(d_n, d_s, d_max_old, damage_old, k_n, k_s, n_max, s_max, g_n, g_s, 
                     - dissipated_energy_density(damage, d_m0, d_mf, g_c),
                 )
                 damage = dd
-    one_minus = 1.0 - damage
-    t_n = one_minus * k_n * dp + k_n * dc
-    t_s = one_minus * k_s * d_s
+    t_n, t_s = secant_tractions(dp, dc, d_s, damage, k_n, k_s)
     return t_n, t_s, d_max, damage, d_phi
 
 
