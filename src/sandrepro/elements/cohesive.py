@@ -174,6 +174,19 @@ def pair_forces(w, ee, inv_length, frame, point1, point2):
 
 
 @numba.njit(cache=True, inline="always", fastmath={"contract"})
+def recoverable_energy(w, point1, point2):
+    """Recoverable energy ``w (psi_1 + psi_2)`` (mJ) of one element.
+
+    ``w`` the point weight (mm^2), ``point1``, ``point2`` the ``(t_n, t_s, d_n, d_s)``
+    (MPa, MPa, mm, mm) of the two points; for this secant law ``psi = t . d / 2``, equal
+    to :func:`~sandrepro.materials.traction_separation.elastic_energy_density`.
+    """
+    tn1, ts1, dn1, ds1 = point1
+    tn2, ts2, dn2, ds2 = point2
+    return 0.5 * w * (tn1 * dn1 + ts1 * ds1 + tn2 * dn2 + ts2 * ds2)
+
+
+@numba.njit(cache=True, inline="always", fastmath={"contract"})
 def add_pair_forces(force, i1, i2, i3, i4, w, ee, inv_length, frame, point1, point2):
     """Add the :func:`pair_forces` of one element to ``force`` (N)."""
     f = pair_forces(w, ee, inv_length, frame, point1, point2)
@@ -222,9 +235,7 @@ def element_update(x, cohesive, deleted, history, damage, force, dissipated, e, 
     w = 0.5 * length * thick
     if dphi1 != 0.0 or dphi2 != 0.0:
         dissipated[e] += w * (dphi1 + dphi2)
-    # Recoverable energy w (psi_1 + psi_2); for this secant law psi = t . d / 2,
-    # identical to traction_separation.elastic_energy_density.
-    ee = 0.5 * w * (tn1 * dn1 + ts1 * ds1 + tn2 * dn2 + ts2 * ds2)
+    ee = recoverable_energy(w, (tn1, ts1, dn1, ds1), (tn2, ts2, dn2, ds2))
     if dm1 >= d_delete and dm2 >= d_delete:
         deleted[e] = 1
         dissipated[e] += ee
@@ -246,7 +257,8 @@ BLOCK_INPUTS = 12
 BLOCK_ROWS = BLOCK_INPUTS + 12
 
 
-def block_buffer() -> np.ndarray:
+@numba.njit(cache=True)
+def block_buffer():
     """A work buffer for :func:`cohesive_forces_blocked` (float64, ``BLOCK_ROWS * BLOCK``)."""
     return np.empty(BLOCK_ROWS * BLOCK)
 
@@ -330,7 +342,7 @@ def block_trial(buf, n, k_n, k_s, n_max, s_max, thick, d_delete):
         tn2, ts2, h2, onset2 = elastic_point(dn2, ds2, buf[9 * BLOCK + q], dmg2,
                                              k_n, k_s, n_max, s_max)
         w = 0.5 * length * thick
-        ee = 0.5 * w * (tn1 * dn1 + ts1 * ds1 + tn2 * dn2 + ts2 * ds2)
+        ee = recoverable_energy(w, (tn1, ts1, dn1, ds1), (tn2, ts2, dn2, ds2))
         f = pair_forces(w, ee, inv_length, frame, (tn1, ts1, dn1, ds1),
                         (tn2, ts2, dn2, ds2))
         full = (onset1 | onset2 | (dmg1 != 0.0) | (dmg2 != 0.0) | (length <= MIN_LENGTH)
@@ -444,7 +456,7 @@ def cohesive_forces(x, cohesive, deleted, history, damage, params, force, dissip
     calls it often passes one buffer to that function instead.
     """
     return cohesive_forces_blocked(x, cohesive, deleted, history, damage, params, force,
-                                   dissipated, np.empty(BLOCK_ROWS * BLOCK))
+                                   dissipated, block_buffer())
 
 
 @numba.njit(cache=True)

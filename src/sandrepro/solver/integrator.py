@@ -75,7 +75,6 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numba
-import numpy as np
 from numba import prange
 
 from sandrepro import contact as ct
@@ -205,7 +204,7 @@ def cohesive_by_colour(x, coh, st, serial=False):
     damage = st.damage
     dissipated = st.dissipated
     if serial:
-        buf = np.empty(ce.BLOCK_ROWS * ce.BLOCK)
+        buf = ce.block_buffer()
         for col in range(ccp.shape[0] - 1):
             for ch in range(ccp[col], ccp[col + 1]):
                 s = cp[ch]
