@@ -324,7 +324,7 @@ def test_node_to_segment_force_is_distributed_with_balance(seed):
     x[3] = [x[2, 0] + 0.08, rng.uniform(-5e-3, 5e-3)]
     x = x @ rot.T + rng.uniform(-3, 3, 2)
     s = Scene(x, seg, cls, capture=0.02, ext_tol=0.005)
-    s.cd.slip_seg[:] = rng.normal(0, 50.0, (4, 2))
+    s.cd.slip_seg[:4] = rng.normal(0, 50.0, (4, 2))  # the first master slot of each node
     s.build()
     f, pen, n_act = s.forces(v=rng.normal(0, 1e4, (4, 2)), dt=1e-8)
     assert n_act >= 1 and pen > 0
@@ -512,7 +512,8 @@ def test_the_narrow_phase_accepts_only_segments_within_the_pair_radius_less_the_
     accepted = []
     for px, py in pts:
         s, _ = nearest_master(ptr, pairs, seg_cls, geom, 0, px, py, 0.0, 1.0,
-                              capture * capture, ext_tol * ext_tol, True, -1, 0.0)
+                              capture * capture, ext_tol * ext_tol, True, -1, 0.0,
+                              np.array([[0, 1]], np.int64), -1, -1)
         if s == 0:
             accepted.append(math.sqrt(C.point_segment_distance2(px, py, ax, ay, bx, by)))
     assert len(accepted) > 1000

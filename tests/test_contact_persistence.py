@@ -150,9 +150,11 @@ def test_a_pair_with_a_force_free_zero_is_held_to_the_capture_depth_past_its_zer
     assert fresh.forces()[2] == 0
 
 
-def test_a_kept_fragment_face_gives_way_to_the_rail():
+@pytest.mark.parametrize("masters", [1, 2])
+def test_a_kept_fragment_face_gives_way_to_the_rail(masters):
     """A fragment node pressed into a fragment face keeps it against other fragment faces,
-    but once the rail holds it too the rail (a half-space) ranks first."""
+    but once the rail holds it too the rail (a half-space) ranks first; with two masters the
+    fragment face holds it as well (its second), with one it lets go."""
     x = np.array([[1.0, 0.0], [-1.0, 0.0],  # rail segment 0 -> 1 on y = 0, rail below
                   [-0.05, 0.003], [0.05, 0.003], [0.0, -0.08],  # a fragment below it
                   [0.0, 0.001], [0.0, 0.1]])  # node 5 on a face 5 -> 6
@@ -162,7 +164,7 @@ def test_a_kept_fragment_face_gives_way_to_the_rail():
                    np.array([1, 1]), np.array([-1, -1])),
     ])
     s = Scene(x, seg, np.array([0, 0, 1, 1, 1, 1, 1]), k=K, capture=0.02,
-              mu_matrix=np.zeros((2, 2)))
+              mu_matrix=np.zeros((2, 2)), masters=masters)
     s.build()
     s.forces()
     assert s.cd.last_seg[5] == 1  # the fragment face 3 -> 2 (the rail is 0.001 mm away)
@@ -170,7 +172,11 @@ def test_a_kept_fragment_face_gives_way_to_the_rail():
     s.build()
     f, pen, n_act = s.forces()
     assert s.cd.last_seg[5] == 0
-    np.testing.assert_allclose(f[5], [0.0, K * 0.001], rtol=1e-9)
+    if masters == 1:
+        np.testing.assert_allclose(f[5], [0.0, K * 0.001], rtol=1e-9)
+    else:  # the face it pressed goes on as its second master, with its state
+        assert s.cd.last_seg[5 + 7] == 1 and n_act == 2
+        np.testing.assert_allclose(f[5], [0.0, K * (0.001 + 0.004)], rtol=1e-9)
 
 
 

@@ -128,6 +128,11 @@ properties:
         exclusiveMinimum: 0
         default: 0.001
         description: "mm: a node-to-segment penetration growing by more than this in one step is taken as a force-free offset (a numerical device; null: never)"
+      contact_masters_per_node:
+        type: integer
+        enum: [1, 2]
+        default: 2
+        description: "faces a node-to-segment slave may press at once: 2, a node squeezed between two bodies is held by both (docs/contact.md); 1, the nearest only (the model before session 19)"
       contact_skin: {type: number, exclusiveMinimum: 0, default: 0.02, description: "mm"}
       subcycling_levels:
         type: integer

@@ -514,21 +514,25 @@ def build_pairs(x, cd):
 def list_busy_slaves(cd):
     """List in ``cd.busy_slaves`` the slaves the force calls until the next build visit.
 
-    Those with a pair, and those whose contact state is not the released one
-    (:func:`sandrepro.contact.node_to_segment.release_slave`: no stick, no penalty energy,
-    ``k_scale`` 1, ``last_pen`` -1, no offset). Any other slave has no master to find
-    before the next build and nothing to release, so skipping it changes nothing, not even
-    the order of the sums. Returns their number (also in ``meta[META_N_BUSY]``).
+    Those with a pair, and those whose contact state is not the released one in either
+    master slot (:func:`sandrepro.contact.node_to_segment.release_pair`: no stick, no
+    penalty energy, ``last_pen`` -1, no offset; ``k_scale`` 1). Any other slave has no
+    master to find before the next build and nothing to release, so skipping it changes
+    nothing, not even the order of the sums. Returns their number (also in
+    ``meta[META_N_BUSY]``).
     """
     pair_ptr, slave_nodes, busy = cd.pair_ptr, cd.slave_nodes, cd.busy_slaves
     slip, kt_used, k_scale = cd.slip_seg, cd.kt_used, cd.k_scale
     last_pen, pen_off, e_pen_last = cd.last_pen, cd.pen_off, cd.e_pen_last
+    n = k_scale.shape[0]
     nb = 0
     for k in range(cd.meta[META_N_SLAVES]):
         i = slave_nodes[k]
-        if (pair_ptr[k + 1] > pair_ptr[k] or e_pen_last[i] != 0.0 or slip[i, 0] != 0.0
-                or slip[i, 1] != 0.0 or kt_used[i] != 0.0 or k_scale[i] != 1.0
-                or last_pen[i] != -1.0 or pen_off[i] != 0.0):
+        held = pair_ptr[k + 1] > pair_ptr[k] or k_scale[i] != 1.0
+        for r in (i, i + n):
+            held = held or (e_pen_last[r] != 0.0 or slip[r, 0] != 0.0 or slip[r, 1] != 0.0
+                            or kt_used[r] != 0.0 or last_pen[r] != -1.0 or pen_off[r] != 0.0)
+        if held:
             busy[nb] = k
             nb += 1
     cd.meta[META_N_BUSY] = nb

@@ -104,8 +104,13 @@ from sandrepro.contact.surfaces import CLASS_RAIL
 # ------------------------------------------------------------------ candidate choice
 @numba.njit(cache=True, inline="always")
 def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, capi2, tol2,
-                   faces, kept, kept_capi2):
+                   faces, kept, kept_capi2, seg_nodes, other_a, other_b):
     """The segment slave ``k`` (at ``(px, py)``, normal ``(mx, my)``) contacts, or -1.
+
+    A second master is searched with ``other_a``, ``other_b`` the nodes of the first
+    (-1, -1 for the first): a candidate that shares a node with it is skipped (the next face
+    of the same surface, or the first master itself), so the second is a face of another
+    body, or of another part of the same one, that the node also presses.
 
     Rail segments rank first; within a class the segment the slave pressed at the last
     call (``kept``, -1: none) comes before the others, then the nearest accepted candidate
@@ -157,8 +162,11 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
         # past an end of a fragment face (by more than round-off): inside its triangle's
         # other edge at that end (``corner_side``; a node outside a convex corner, behind
         # the face's extended line only, is outside the body)
+        sa = seg_nodes[s, 0]
+        sb = seg_nodes[s, 1]
         ok = (
-            (over * over <= tol2 * l2)
+            (sa != other_a) & (sa != other_b) & (sb != other_a) & (sb != other_b)
+            & (over * over <= tol2 * l2)
             & ((over * over <= 1e-18 * l2) | (seg_class[s] == CLASS_RAIL)
                | (corner_side(seg_geom, s, px, py, dot > l2) >= 0.0))
             & ((vx * vx + vy * vy) * l2 > cross * cross)
@@ -202,27 +210,38 @@ def corner_side(seg_geom, s, px, py, past_b):
 
 
 @numba.njit(cache=True, inline="always")
-def release_slave(slip, kt_used, k_scale, last_pen, last_seg, pen_off, e_pen_last, i, d_fric):
-    """Slave ``i`` is out of contact: release its stick, reset its state.
+def release_pair(slip, kt_used, last_pen, last_seg, pen_off, e_pen_last, r, d_fric):
+    """The pair of row ``r`` (node and master slot, :data:`~sandrepro.contact.setup.ContactData`)
+    is out of contact: release its stick, reset its state.
 
-    Returns ``d_fric`` and the penalty energy released (mJ). The stick energy the node held
-    and the penalty energy of its pair at the last call (``e_pen_last``: a pair lost while
-    still pressed, past the capture depth or out of a face's extent, takes it with it; the
-    caller sets it to 0 for a node that moved out of its spring, :func:`left_the_face`) are
-    added to ``d_fric``; ``k_scale`` goes back to 1, ``last_pen`` and ``last_seg`` to -1
-    (out of contact) and ``pen_off`` to 0.
+    Returns ``d_fric`` and the penalty energy released (mJ). The stick energy the pair held
+    and its penalty energy at the last call (``e_pen_last``: a pair lost while still
+    pressed, past the capture depth or out of a face's extent, takes it with it; the caller
+    sets it to 0 for a node that moved out of its spring, :func:`left_the_face`) are added
+    to ``d_fric``; ``last_pen`` and ``last_seg`` go back to -1 (out of contact) and
+    ``pen_off`` to 0. (The node's hand-over softening ``k_scale`` is the caller's.)
     """
-    released = e_pen_last[i]
-    e_pen_last[i] = 0.0
+    released = e_pen_last[r]
+    e_pen_last[r] = 0.0
     d_fric += released
-    if slip[i, 0] != 0.0 or slip[i, 1] != 0.0:
-        d_fric += release_stick(slip, i, kt_used[i])
-    kt_used[i] = 0.0
-    k_scale[i] = 1.0
-    last_pen[i] = -1.0
-    last_seg[i] = -1
-    pen_off[i] = 0.0
+    if slip[r, 0] != 0.0 or slip[r, 1] != 0.0:
+        d_fric += release_stick(slip, r, kt_used[r])
+    kt_used[r] = 0.0
+    last_pen[r] = -1.0
+    last_seg[r] = -1
+    pen_off[r] = 0.0
     return d_fric, released
+
+
+@numba.njit(cache=True, inline="always")
+def swap_pair_rows(slip, kt_used, last_pen, last_seg, pen_off, e_pen_last, r, q):
+    """Swap the pair states of rows ``r`` and ``q`` (a pair moves to the other master slot
+    with its state: offset, stick history, last penetration and energy)."""
+    for arr in (kt_used, last_pen, pen_off, e_pen_last):
+        arr[r], arr[q] = arr[q], arr[r]
+    last_seg[r], last_seg[q] = last_seg[q], last_seg[r]
+    for c in range(2):
+        slip[r, c], slip[q, c] = slip[q, c], slip[r, c]
 
 
 @numba.njit(cache=True, inline="always")
@@ -235,7 +254,7 @@ def left_the_face(seg_geom, seg_active, s, px, py, off):
     nothing is released, whatever test dropped the pair. A node still behind that zero (a
     pair lost past the capture depth, or out of the face's extent or to the opposite-vertex
     test while pressed) or on a face that no longer exists leaves with its pair's energy
-    (:func:`release_slave`).
+    (:func:`release_pair`).
     """
     if not seg_active[s] or seg_geom[s, 4] <= 0.0:
         return False
@@ -410,13 +429,13 @@ def add_pair_force(force, i, a, b, fx, fy, na, nb, couple, nx, ny):
 
 
 @numba.njit(cache=True, inline="always")
-def slave_contact_force(v, dt, mass, force, slip, kt_used, i, a, b, frame, fn, kn_i, kt_i, mu_i,
-                        damping_ratio, d_fric):
+def slave_contact_force(v, dt, mass, force, slip, kt_used, i, r, a, b, frame, fn, kn_i, kt_i,
+                        mu_i, damping_ratio, d_fric):
     """Normal, damping and friction force of slave ``i`` on segment ``a -> b``, added to ``force``.
 
     ``frame`` from :func:`pair_frame`, ``fn`` the penalty force (N), ``kn_i``, ``kt_i`` the
-    pair's stiffnesses (N/mm), ``mu_i`` its friction coefficient. Updates ``slip[i]`` and
-    ``kt_used[i]``. Returns the stick energy (mJ) and ``d_fric`` (mJ) with the damping and
+    pair's stiffnesses (N/mm), ``mu_i`` its friction coefficient. Updates the pair's stick
+    history ``slip[r]`` and ``kt_used[r]`` (``r`` its pair-state row). Returns the stick energy (mJ) and ``d_fric`` (mJ) with the damping and
     friction dissipation of the pair added and the work of the moment couple
     ``c n (v_b - v_a) dt`` taken off.
     """
@@ -427,11 +446,11 @@ def slave_contact_force(v, dt, mass, force, slip, kt_used, i, a, b, frame, fn, k
     nb = xi
     wt, wn, fd = pair_damping(v, mass, i, a, b, na, nb, ex, ey, nx, ny, kn_i, fn, damping_ratio)
     d_fric -= fd * wn * dt
-    sx, sy, d_fric = carry_stick_history(slip[i, 0], slip[i, 1], kt_used[i], kt_i, d_fric)
+    sx, sy, d_fric = carry_stick_history(slip[r, 0], slip[r, 1], kt_used[r], kt_i, d_fric)
     ft, es, df = coulomb_return_map(sx, sy, ex, ey, wt * dt, kt_i, mu_i * fn)
-    kt_used[i] = kt_i
-    slip[i, 0] = ft * ex
-    slip[i, 1] = ft * ey
+    kt_used[r] = kt_i
+    slip[r, 0] = ft * ex
+    slip[r, 1] = ft * ey
     fx = (fn + fd) * nx + ft * ex
     fy = (fn + fd) * ny + ft * ey
     # Lever of the node about the interpolated point p = a + xi t.
@@ -556,70 +575,91 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
     # penetration, overlap beyond the zero, force-free zero: across classes, within one
     deepest = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     busy = cd.busy_slaves
+    n = node_class.shape[0]
+    masters = cd.masters
     for q in range(cd.meta[META_N_BUSY]):
         k = busy[q]
         i = slave_nodes[k]
         px = x[i, 0]
         py = x[i, 1]
-        s, l2 = nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py,
-                               node_normal[i, 0], node_normal[i, 1], capi2, tol2, k_seg[i] > 0.0,
-                               last_seg[i], (cd.capture + pen_off[i]) ** 2)
-        if s < 0:
-            if last_seg[i] >= 0 and left_the_face(seg_geom, cd.seg_active, last_seg[i], px, py,
-                                                  pen_off[i]):
-                e_pen_last[i] = 0.0  # separated: the spring's energy is the node's motion now
-            d_fric, released = release_slave(slip, kt_used, k_scale, last_pen, last_seg,
-                                             pen_off, e_pen_last, i, d_fric)
-            e_released += released
-            continue
-        pen, frame = pair_frame(seg_geom, s, l2, px, py)
-        a = seg_nodes[s, 0]
-        b = seg_nodes[s, 1]
-        kn_i, kt_i = pair_stiffness(k_class, node_class, seg_class, k_scale, k_seg, kt_seg,
-                                    k_master, k_node, i, s, a, b)
-        approach = 0.0  # fragment faces: the whole jump (docs/contact.md says why)
-        if seg_class[s] == CLASS_RAIL:
-            approach = approach_depth(v, dt, i, a, b, frame[5], frame[2], -frame[1])
-        off_old = pen_off[i] if last_pen[i] >= 0.0 else 0.0
-        off = face_offset(pen_off, i, pen, last_pen[i], approach, first_call and seg_fresh[s],
-                          k_scale[i] < 1.0, pickup_depth)
-        if off > off_old and s == last_seg[i]:
-            # a loaded pair that takes part of its penetration gain as offset: its normal
-            # force worked over that gain and no penalty energy holds it (the pick-up device
-            # dissipates it): booked by the trapezoidal rule on the force before and after
-            w_off = 0.5 * kn_i * (max(last_pen[i] - off_old, 0.0) + max(pen - off, 0.0)) * (
-                off - off_old)
-            d_fric += w_off
-            e_offset += w_off
-        if k_scale[i] < 1.0:
-            # the first call of a node of a cohesive element deleted under compression:
-            # on a face of its own body its pair takes the element's compression, then its
-            # full penalty from the zero that keeps that force (:func:`hand_over_zero`)
-            k_scale[i] = 1.0
-            if node_class[i] == seg_class[s]:
-                kn_soft = kn_i
-                kn_i, kt_i = pair_stiffness(k_class, node_class, seg_class, k_scale, k_seg,
-                                            kt_seg, k_master, k_node, i, s, a, b)
-                off, w_hand = hand_over_zero(kn_soft, kn_i, pen, off)
-                d_fric += w_hand
-                e_offset += w_hand
-        pen_off[i] = off
-        last_pen[i] = pen
-        last_seg[i] = s
-        pen_e = pen - off
-        fn = kn_i * pen_e
-        es, d_fric = slave_contact_force(v, dt, mass, force, slip, kt_used, i, a, b, frame, fn,
-                                         kn_i, kt_i,
-                                         mu_matrix[node_class[i], seg_class[s]], damping_ratio,
-                                         d_fric)
-        e_pen_last[i] = 0.5 * fn * pen_e
-        e_pen += e_pen_last[i]
-        e_stick += es
-        n_active += 1
-        if pen > max_pen:
-            max_pen = pen
-        ov = overlap_depth(seg_geom, seg_excl, seg_class, s, px, py, pen)
-        deepest = deepest_update(deepest, node_class[i] == seg_class[s], pen, ov, off)
+        other_a = -1
+        other_b = -1
+        for slot in range(masters):
+            r = i + slot * n  # the pair-state row of this node and slot
+            s = -1
+            l2 = 0.0
+            if slot == 0 or other_a >= 0:  # a second master only beside a first
+                s, l2 = nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py,
+                                       node_normal[i, 0], node_normal[i, 1], capi2, tol2,
+                                       k_seg[i] > 0.0, last_seg[r], (cd.capture + pen_off[r]) ** 2,
+                                       seg_nodes, other_a, other_b)
+            if slot == 0 and masters > 1 and s >= 0 and s != last_seg[i] and (
+                    s == last_seg[i + n] or last_seg[i + n] < 0):
+                # the first master is the pair of the second slot (it keeps its state), or
+                # a new one while the second slot is free (the old pair may go on there)
+                swap_pair_rows(slip, kt_used, last_pen, last_seg, pen_off, e_pen_last, i, i + n)
+            if s < 0:
+                if last_seg[r] >= 0 and left_the_face(seg_geom, cd.seg_active, last_seg[r], px,
+                                                      py, pen_off[r]):
+                    e_pen_last[r] = 0.0  # separated: the spring's energy is the node's motion now
+                d_fric, released = release_pair(slip, kt_used, last_pen, last_seg, pen_off,
+                                                e_pen_last, r, d_fric)
+                if slot == 0:
+                    k_scale[i] = 1.0
+                e_released += released
+                continue
+            pen, frame = pair_frame(seg_geom, s, l2, px, py)
+            a = seg_nodes[s, 0]
+            b = seg_nodes[s, 1]
+            other_a = a
+            other_b = b
+            kn_i, kt_i = pair_stiffness(k_class, node_class, seg_class, k_scale, k_seg, kt_seg,
+                                        k_master, k_node, i, s, a, b)
+            approach = 0.0  # fragment faces: the whole jump (docs/contact.md says why)
+            if seg_class[s] == CLASS_RAIL:
+                approach = approach_depth(v, dt, i, a, b, frame[5], frame[2], -frame[1])
+            off_old = pen_off[r] if last_pen[r] >= 0.0 else 0.0
+            off = face_offset(pen_off, r, pen, last_pen[r], approach,
+                              first_call and seg_fresh[s], k_scale[i] < 1.0, pickup_depth)
+            if off > off_old and s == last_seg[r]:
+                # a loaded pair that takes part of its penetration gain as offset: its normal
+                # force worked over that gain and no penalty energy holds it (the pick-up
+                # device dissipates it): booked by the trapezoidal rule on the force before
+                # and after
+                w_off = 0.5 * kn_i * (max(last_pen[r] - off_old, 0.0) + max(pen - off, 0.0)) * (
+                    off - off_old)
+                d_fric += w_off
+                e_offset += w_off
+            if k_scale[i] < 1.0:
+                # the first call of a node of a cohesive element deleted under compression
+                # (first slot; the second sees k_scale 1): on a face of its own body its pair
+                # takes the element's compression, then its full penalty from the zero that
+                # keeps that force (:func:`hand_over_zero`)
+                k_scale[i] = 1.0
+                if node_class[i] == seg_class[s]:
+                    kn_soft = kn_i
+                    kn_i, kt_i = pair_stiffness(k_class, node_class, seg_class, k_scale, k_seg,
+                                                kt_seg, k_master, k_node, i, s, a, b)
+                    off, w_hand = hand_over_zero(kn_soft, kn_i, pen, off)
+                    d_fric += w_hand
+                    e_offset += w_hand
+            pen_off[r] = off
+            last_pen[r] = pen
+            last_seg[r] = s
+            pen_e = pen - off
+            fn = kn_i * pen_e
+            es, d_fric = slave_contact_force(v, dt, mass, force, slip, kt_used, i, r, a, b, frame,
+                                             fn, kn_i, kt_i,
+                                             mu_matrix[node_class[i], seg_class[s]],
+                                             damping_ratio, d_fric)
+            e_pen_last[r] = 0.5 * fn * pen_e
+            e_pen += e_pen_last[r]
+            e_stick += es
+            n_active += 1
+            if pen > max_pen:
+                max_pen = pen
+            ov = overlap_depth(seg_geom, seg_excl, seg_class, s, px, py, pen)
+            deepest = deepest_update(deepest, node_class[i] == seg_class[s], pen, ov, off)
     cd.meta[META_FRESH] = 0
     cd.fmeta[FMETA_PEN_RAIL] = deepest[0]
     cd.fmeta[FMETA_PEN_PARTICLE] = deepest[1]

@@ -23,12 +23,14 @@ from sandrepro.contact.surfaces import Segments
 #: Node-to-segment penalty per slave node: ``coef_seg`` (pressure penalty, N/mm^3),
 #: ``k_seg``, ``kt_seg`` (penalty and stick stiffness, N/mm), ``k_master`` (the largest
 #: penalty of a pair with the node as a master node, N/mm; inf: no limit), ``k_scale`` (hand-over
-#: softening, <= 1), ``l_trib`` (tributary length, mm), ``kt_used`` (stick stiffness at the
-#: last contact, N/mm), ``last_pen`` (penetration at the last call, mm; -1 out of
-#: contact), ``last_seg`` (the segment the node pressed at the last call; -1 out of contact),
-#: ``pen_off`` (force-free offset where a face first appeared, mm),
-#: ``e_pen_last`` (penalty energy of the node's pair at the last call, mJ; 0 out of contact),
-#: ``slip_seg`` (n, 2) (stick history, N).
+#: softening, <= 1), ``l_trib`` (tributary length, mm). A node holds up to ``masters``
+#: pairs at once (a node squeezed between two bodies is held by both); each pair's state
+#: has a row of the pair-state arrays, row ``i`` for node ``i``'s first master and row
+#: ``n + i`` for its second (length ``2 n``): ``kt_used`` (stick stiffness at the last
+#: contact, N/mm), ``last_pen`` (penetration at the last call, mm; -1 out of contact),
+#: ``last_seg`` (the segment pressed at the last call; -1 out of contact), ``pen_off``
+#: (force-free offset where a face first appeared, mm), ``e_pen_last`` (penalty energy of
+#: the pair at the last call, mJ; 0 out of contact), ``slip_seg`` (2 n, 2) (stick history, N).
 #:
 #: Surfaces (:class:`~sandrepro.contact.surfaces.Segments`): ``seg_nodes``,
 #: ``seg_active``, ``seg_fresh`` (faces that appeared at the last deletion), ``seg_excl``,
@@ -38,8 +40,9 @@ from sandrepro.contact.surfaces import Segments
 #: :func:`~sandrepro.contact.glue.glue_partners`), ``coh_alive`` (intact cohesive elements).
 #:
 #: Numbers: ``capture``, ``ext_tol``, ``skin``, ``cell_size`` (mm, 0: automatic),
-#: ``contact_damping`` (fraction of critical) and ``pickup_depth`` (mm, inf: none; the
-#: deepest jump of a pair's penetration taken without an offset).
+#: ``contact_damping`` (fraction of critical), ``pickup_depth`` (mm, inf: none; the
+#: deepest jump of a pair's penetration taken without an offset) and ``masters`` (1 or 2:
+#: the masters a node may press at once).
 #:
 #: Pair list (:mod:`sandrepro.contact.broad_phase`): ``node_mark``, ``cell_start``,
 #: ``cell_fill``, ``cell_items``, ``seg_list``, ``seg_geom``, ``node_normal``,
@@ -52,7 +55,7 @@ ContactData = namedtuple(
     "slip_seg "
     "seg_nodes seg_active seg_fresh seg_excl seg_class seg_cohesive node_class "
     "contact_on mu_matrix k_class node_group glue coh_alive "
-    "capture ext_tol skin cell_size contact_damping pickup_depth "
+    "capture ext_tol skin cell_size contact_damping pickup_depth masters "
     "node_mark cell_start cell_fill cell_items seg_list seg_geom node_normal slave_nodes "
     "busy_slaves pair_ptr pair_seg x_ref meta fmeta",
 )
@@ -77,8 +80,14 @@ def _wheel_fields(n: int, wheel_nodes, coef_node, mu_node, k_node, kt_node) -> d
     )
 
 
+#: Masters a node may press at once (rows of the pair-state arrays per node).
+MAX_MASTERS = 2
+
+
 def _segment_penalty_fields(n: int, coef_seg, k_seg, kt_seg, k_master) -> dict:
-    """The per-node node-to-segment penalty fields, in their initial state."""
+    """The node-to-segment penalty fields (per node) and the pair states (per node and
+    master slot, :data:`MAX_MASTERS` rows per node), in their initial state."""
+    rows = MAX_MASTERS * n
     return dict(
         coef_seg=_per_node(coef_seg, n),
         k_seg=_per_node(k_seg, n),
@@ -86,12 +95,12 @@ def _segment_penalty_fields(n: int, coef_seg, k_seg, kt_seg, k_master) -> dict:
         k_master=_per_node(k_master, n, np.inf),
         k_scale=np.ones(n),
         l_trib=np.zeros(n),
-        kt_used=np.zeros(n),
-        last_pen=np.full(n, -1.0),
-        last_seg=np.full(n, -1, np.int64),
-        pen_off=np.zeros(n),
-        e_pen_last=np.zeros(n),
-        slip_seg=np.zeros((n, 2)),
+        kt_used=np.zeros(rows),
+        last_pen=np.full(rows, -1.0),
+        last_seg=np.full(rows, -1, np.int64),
+        pen_off=np.zeros(rows),
+        e_pen_last=np.zeros(rows),
+        slip_seg=np.zeros((rows, 2)),
     )
 
 
@@ -124,6 +133,14 @@ def _table_and_glue_fields(n: int, contact_on, mu_matrix, k_class, glue, n_cohes
     )
 
 
+def _masters(masters) -> int:
+    """``masters`` as an int in 1..:data:`MAX_MASTERS` (ValueError otherwise)."""
+    m = int(masters)
+    if m != masters or not 1 <= m <= MAX_MASTERS:
+        raise ValueError(f"masters must be 1 or {MAX_MASTERS}, got {masters!r}")
+    return m
+
+
 def contact_data(
     *,
     node_class,
@@ -148,6 +165,7 @@ def contact_data(
     k_master=None,
     damping_ratio: float = 0.0,
     pickup_depth: float = np.inf,
+    masters: int = MAX_MASTERS,
     cell_size: float = 0.0,
     pairs_per_node: int = 16,
     items_per_segment: int = 16,
@@ -190,6 +208,9 @@ def contact_data(
         mm: a pair whose penetration grows by more than this in one call takes the jump as a
         force-free offset (:func:`~sandrepro.contact.node_to_segment.face_offset`); default
         inf (never).
+    masters : int
+        Masters a node may press at once: 2 (default), a node squeezed between two bodies
+        is held by both; 1, the nearest only (the model before session 19).
     cell_size : float
         Cell size of the pair search, mm; 0 picks it at each build.
     pairs_per_node, items_per_segment, max_cells : int
@@ -213,5 +234,6 @@ def contact_data(
         cell_size=float(cell_size),
         contact_damping=float(damping_ratio),
         pickup_depth=float(pickup_depth),
+        masters=_masters(masters),
         **pair_work_arrays(n, segments.n, pairs_per_node, items_per_segment, max_cells),
     )

@@ -123,7 +123,7 @@ def deepest_contact(setup: WheelRailSetup, st: State, ws: np.ndarray) -> tuple[i
         k = int(np.argmax(pen))
         if pen[k] > best[1]:
             best = (int(wn[k]), float(pen[k]), "wheel")
-    seg = cd.last_pen.copy()
+    seg = cd.last_pen.reshape(-1, cd.k_scale.shape[0]).max(axis=0)  # over the master slots
     seg = np.where(np.isfinite(seg), seg, -np.inf)
     k = int(np.argmax(seg))
     if seg[k] > best[1]:
