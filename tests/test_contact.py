@@ -513,7 +513,7 @@ def test_the_narrow_phase_accepts_only_segments_within_the_pair_radius_less_the_
     for px, py in pts:
         s, _ = nearest_master(ptr, pairs, seg_cls, geom, 0, px, py, 0.0, 1.0,
                               capture * capture, ext_tol * ext_tol, True, -1, 0.0,
-                              np.array([[0, 1]], np.int64), -1, -1)
+                              np.array([[0, 1]], np.int64), np.arange(2), -1, -1)
         if s == 0:
             accepted.append(math.sqrt(C.point_segment_distance2(px, py, ax, ay, bx, by)))
     assert len(accepted) > 1000

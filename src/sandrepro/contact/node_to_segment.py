@@ -30,7 +30,13 @@ node is farther from the owner triangle's opposite vertex ``c`` than its depth `
 Rail segments rank first among a slave's candidates (a fragment node wedged between
 another fragment and the rail holds on to the rail, the contact whose loss lets it sink
 through), then the nearest (smallest point-to-segment distance) is taken
-(:func:`nearest_master`). The faces of a deleted cohesive element therefore contact at
+(:func:`nearest_master`). With ``cd.masters`` 2 (the default) a second master is chosen the
+same way among the candidates that share no node with the first: a node squeezed between
+two bodies (a fragment and the rail, two fragments) is held by both, instead of drifting
+unresisted into the second and taking its spring at that depth when it changes master (the
+energy jump that made the stiff-penalty runs gain energy, docs/contact.md). Each pair keeps
+its state in its master slot (row ``i`` or ``n + i`` of the pair-state arrays); a pair that
+becomes the first master moves to the first slot with its state. The faces of a deleted cohesive element therefore contact at
 once, even while their vertices are still glued round the vertex fans.
 
 * Rail segments skip the facing test: the rail is a half-space, and a fragment corner
@@ -104,13 +110,15 @@ from sandrepro.contact.surfaces import CLASS_RAIL
 # ------------------------------------------------------------------ candidate choice
 @numba.njit(cache=True, inline="always")
 def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, capi2, tol2,
-                   faces, kept, kept_capi2, seg_nodes, other_a, other_b):
+                   faces, kept, kept_capi2, seg_nodes, node_group, other_a, other_b):
     """The segment slave ``k`` (at ``(px, py)``, normal ``(mx, my)``) contacts, or -1.
 
-    A second master is searched with ``other_a``, ``other_b`` the nodes of the first
-    (-1, -1 for the first): a candidate that shares a node with it is skipped (the next face
-    of the same surface, or the first master itself), so the second is a face of another
-    body, or of another part of the same one, that the node also presses.
+    A second master is searched with ``other_a``, ``other_b`` the glue groups
+    (``node_group``: a vertex's node copies joined by intact cohesive elements) of the
+    first master's nodes (-1, -1 for the first): a candidate with a node in either group is
+    skipped (the first master itself, or the next face of the same surface, whose end is
+    another copy of the same vertex on an intact particle), so the second is a face of
+    another body, or across a crack of the same one, that the node also presses.
 
     Rail segments rank first; within a class the segment the slave pressed at the last
     call (``kept``, -1: none) comes before the others, then the nearest accepted candidate
@@ -162,8 +170,8 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
         # past an end of a fragment face (by more than round-off): inside its triangle's
         # other edge at that end (``corner_side``; a node outside a convex corner, behind
         # the face's extended line only, is outside the body)
-        sa = seg_nodes[s, 0]
-        sb = seg_nodes[s, 1]
+        sa = node_group[seg_nodes[s, 0]]
+        sb = node_group[seg_nodes[s, 1]]
         ok = (
             (sa != other_a) & (sa != other_b) & (sb != other_a) & (sb != other_b)
             & (over * over <= tol2 * l2)
@@ -518,7 +526,8 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
         are refreshed here. Penalty ``k_seg``, stick stiffness ``kt_seg`` (N/mm) times
         ``k_class[node_class, seg_class]`` and, within one class, ``k_scale``
         and at most ``k_master`` of the master nodes (:func:`pair_stiffness`); friction
-        ``mu_matrix``. Updates ``slip_seg`` (N), ``last_pen`` (mm, -1 out of contact),
+        ``mu_matrix``; up to ``masters`` pairs per slave. Updates, per pair-state row (node
+        and master slot), ``slip_seg`` (N), ``last_pen`` (mm, -1 out of contact),
         ``last_seg`` (the master chosen, -1 none), ``pen_off`` (:func:`face_offset`),
         ``e_pen_last`` (mJ; a pair lost while pressed
         adds it to ``fmeta[FMETA_RELEASED]`` and to the dissipation; a pair that keeps its
@@ -540,7 +549,7 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
     max_penetration : float
         Largest ``-g`` over the active contacts, mm (0 if none).
     n_active : int
-        Number of slave nodes in contact.
+        Number of pairs in contact (a node with two masters counts twice).
     e_penalty, e_stick, d_friction : float
         Penalty and stick energies (state functions) and the dissipation by friction and
         contact damping in this call, mJ.
@@ -557,6 +566,7 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
     k_class, k_scale, k_seg, kt_seg, mu_matrix = (cd.k_class, cd.k_scale, cd.k_seg, cd.kt_seg,
                                                   cd.mu_matrix)
     k_master, k_node, pen_off, seg_fresh = cd.k_master, cd.k_node, cd.pen_off, cd.seg_fresh
+    node_group = cd.node_group
     last_seg = cd.last_seg
     e_pen_last = cd.e_pen_last
     e_released = 0.0
@@ -592,7 +602,7 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
                 s, l2 = nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py,
                                        node_normal[i, 0], node_normal[i, 1], capi2, tol2,
                                        k_seg[i] > 0.0, last_seg[r], (cd.capture + pen_off[r]) ** 2,
-                                       seg_nodes, other_a, other_b)
+                                       seg_nodes, node_group, other_a, other_b)
             if slot == 0 and masters > 1 and s >= 0 and s != last_seg[i] and (
                     s == last_seg[i + n] or last_seg[i + n] < 0):
                 # the first master is the pair of the second slot (it keeps its state), or
@@ -611,8 +621,8 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
             pen, frame = pair_frame(seg_geom, s, l2, px, py)
             a = seg_nodes[s, 0]
             b = seg_nodes[s, 1]
-            other_a = a
-            other_b = b
+            other_a = node_group[a]
+            other_b = node_group[b]
             kn_i, kt_i = pair_stiffness(k_class, node_class, seg_class, k_scale, k_seg, kt_seg,
                                         k_master, k_node, i, s, a, b)
             approach = 0.0  # fragment faces: the whole jump (docs/contact.md says why)
