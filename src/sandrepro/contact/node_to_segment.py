@@ -190,6 +190,17 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
 
 
 @numba.njit(cache=True, inline="always")
+def same_surface(seg_nodes, node_group, s, t):
+    """Whether segments ``s`` and ``t`` share a node, up to glue (``node_group``): the same
+    face, or two faces of one surface meeting at a vertex."""
+    ga = node_group[seg_nodes[s, 0]]
+    gb = node_group[seg_nodes[s, 1]]
+    ha = node_group[seg_nodes[t, 0]]
+    hb = node_group[seg_nodes[t, 1]]
+    return ga == ha or ga == hb or gb == ha or gb == hb
+
+
+@numba.njit(cache=True, inline="always")
 def end_edge(seg_geom, s, past_b):
     """The owner triangle's other edge at an end of segment ``s = a -> b``: its start and
     direction ``(o_x, o_y, u_x, u_y)`` (mm), ``b -> c`` at ``b`` (``past_b``), else ``c -> a``
@@ -604,9 +615,11 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
                                        k_seg[i] > 0.0, last_seg[r], (cd.capture + pen_off[r]) ** 2,
                                        seg_nodes, node_group, other_a, other_b)
             if slot == 0 and masters > 1 and s >= 0 and s != last_seg[i] and (
-                    s == last_seg[i + n] or last_seg[i + n] < 0):
-                # the first master is the pair of the second slot (it keeps its state), or
-                # a new one while the second slot is free (the old pair may go on there)
+                    s == last_seg[i + n] or (last_seg[i + n] < 0 and last_seg[i] >= 0 and not
+                                             same_surface(seg_nodes, node_group, s, last_seg[i]))):
+                # the first master is the pair of the second slot (it keeps its state), or a
+                # face of another surface while the second slot is free (the old pair may go
+                # on there); the next face of the same surface takes the pair over in its slot
                 swap_pair_rows(slip, kt_used, last_pen, last_seg, pen_off, e_pen_last, i, i + n)
             if s < 0:
                 if last_seg[r] >= 0 and left_the_face(seg_geom, cd.seg_active, last_seg[r], px,
