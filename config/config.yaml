@@ -110,6 +110,7 @@ convergence:                  # cases rerun with numerical choices changed (repo
     pickup_half: {simulation.contact_pickup_depth: 0.0005}  # the pick-up offset device at 0.0005 mm (base 0.001)
     pickup_double: {simulation.contact_pickup_depth: 0.002} # ... and at 0.002 mm
     single_rate: {simulation.subcycling_levels: 0}          # every rail node at every increment (base: subcycled to level 4)
+    one_master: {simulation.contact_masters_per_node: 1}    # one master per node, the model before session 19 (base: two)
 
 cases:
   - {study: size, label: 0.71mm, operation: traction, particle: {diameter: 0.71}}

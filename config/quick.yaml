@@ -47,6 +47,7 @@ convergence:
     pickup_half: null
     pickup_double: null
     single_rate: null
+    one_master: null
     damping_5pct: {simulation.contact_damping: 0.05}  # the base's steps
 spread:
   cases: []  # no spread runs: the quick build checks the workflow, not the braking spread
