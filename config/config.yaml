@@ -55,7 +55,7 @@ simulation:                   # open choices of the explicit run (docs/wheel_rai
   safety: 0.8                 # on the stable increment
   bulk_viscosity: [0.06, 1.2] # Abaqus defaults (linear, quadratic)
   contact_penalty_scale: 1.0  # every pair: k_i = scale * m_i (2 / dt_i)^2, dt_i the node's element increment
-  contact_springs_per_node: 2.0  # contact springs a node carries at once (stable-increment estimate)
+  contact_springs_per_node: 3.0  # contact springs a node carries at once (stable-increment estimate; two masters and the wheel)
   contact_damping: 0.0        # fragment-pair normal damping, fraction of critical (wheel-rail: none)
   contact_capture: 0.05       # mm, deepest penetration a node-segment pair is taken at
   contact_pickup_depth: 0.001 # mm, a penetration jump past this is a force-free offset (null: never; docs/contact.md)

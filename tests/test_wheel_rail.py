@@ -182,7 +182,7 @@ def test_every_body_keeps_its_physical_mass_and_the_run_says_so(tmp_path, root):
 def test_one_penalty_rule_for_every_contact_pair(tmp_path, root):
     """k_i = scale m_i (2 / dt_i)^2 for wheel, rail and fragment pairs alike: of the order of
     E t per node (N/mm, 1 mm thickness) for the 0.1 mm particle, whatever the mass; x2 with
-    the scale; the increment accounts for two such springs per node."""
+    the scale; the increment accounts for `contact_springs_per_node` such springs per node."""
     config = cfg.apply_overrides(cfg.load(write_tiny_config(root, tmp_path / "tiny.yaml")),
                                  ["simulation.mass_scaling_dt=null"])
     setup = wr.build(config, CASE)

@@ -120,7 +120,7 @@ properties:
         maxItems: 2
         default: [0.06, 1.2]
       contact_penalty_scale: {type: number, exclusiveMinimum: 0, default: 1.0, description: "every contact pair: penalty k_i = scale * m_i * (2 / dt_i)^2 of the slave node's own stiffest element"}
-      contact_springs_per_node: {type: number, minimum: 1, default: 2.0, description: "contact springs a node may carry at once, in the stable-increment estimate"}
+      contact_springs_per_node: {type: number, minimum: 1, default: 3.0, description: "contact springs a node may carry at once, in the stable-increment estimate"}
       contact_damping: {type: number, minimum: 0, maximum: 1, default: 0.0, description: "normal contact damping of fragment pairs, fraction of critical (wheel-rail: none)"}
       contact_capture: {type: number, exclusiveMinimum: 0, default: 0.05, description: "mm"}
       contact_pickup_depth:
