@@ -54,7 +54,7 @@ def walk(masters):
     slave0 = x[6:].copy()
     energy, work, active = [], [0.0], []
     f_old = None
-    for j, p in enumerate(corner_path()):
+    for p in corner_path():
         x_old = s.x[6:].copy()
         s.x[6:] = slave0 + p
         s.build()
@@ -89,7 +89,8 @@ def test_a_node_on_two_faces_of_one_surface_has_one_master():
     face made of two segments (0 -> 1 -> 2) at their common node gets one spring, not two."""
     x = np.array([[0.1, 0.0], [0.0, 0.0], [-0.1, 0.0], [0.0, -0.1],  # face 0 -> 1 -> 2, apex 3
                   [0.0, -0.002], [0.0, 0.05]])  # slave face 4 -> 5, node 4 0.002 mm in
-    seg = C.Segments(np.array([[0, 1], [1, 2], [5, 4]]), np.array([[0, 1, 3], [1, 2, 3], [5, 4, -1]]),
+    seg = C.Segments(np.array([[0, 1], [1, 2], [5, 4]]),
+                     np.array([[0, 1, 3], [1, 2, 3], [5, 4, -1]]),
                      np.ones(3, np.int64), np.full(3, -1))
     s = Scene(x, seg, np.ones(6, np.int64), k=K, capture=0.02, mu_matrix=np.zeros((2, 2)))
     s.build()

@@ -30,14 +30,17 @@ node is farther from the owner triangle's opposite vertex ``c`` than its depth `
 Rail segments rank first among a slave's candidates (a fragment node wedged between
 another fragment and the rail holds on to the rail, the contact whose loss lets it sink
 through), then the nearest (smallest point-to-segment distance) is taken
-(:func:`nearest_master`). With ``cd.masters`` 2 (the default) a second master is chosen the
-same way among the candidates that share no node with the first: a node squeezed between
-two bodies (a fragment and the rail, two fragments) is held by both, instead of drifting
-unresisted into the second and taking its spring at that depth when it changes master (the
-energy jump that made the stiff-penalty runs gain energy, docs/contact.md). Each pair keeps
-its state in its master slot (row ``i`` or ``n + i`` of the pair-state arrays); a pair that
-becomes the first master moves to the first slot with its state. The faces of a deleted cohesive element therefore contact at
+(:func:`nearest_master`). The faces of a deleted cohesive element therefore contact at
 once, even while their vertices are still glued round the vertex fans.
+
+With ``cd.masters`` 2 (the default) a second master is chosen the same way among the
+candidates that share no node, up to glue (``node_group``), with the first: a node squeezed
+between two bodies (a fragment and the rail, two fragments) is held by both, instead of
+drifting unresisted into the second and taking its spring at that depth when it changes
+master (the energy jump that made the stiff-penalty runs gain energy, docs/contact.md).
+Each pair keeps its state in its master slot (row ``i`` or ``n + i`` of the pair-state
+arrays); a pair that becomes the first master moves to the first slot with its state, and a
+new first master on another surface moves the old pair to a free second slot.
 
 * Rail segments skip the facing test: the rail is a half-space, and a fragment corner
   standing on it (its node normal pointing sideways) must not sink in unresisted.
@@ -454,8 +457,9 @@ def slave_contact_force(v, dt, mass, force, slip, kt_used, i, r, a, b, frame, fn
 
     ``frame`` from :func:`pair_frame`, ``fn`` the penalty force (N), ``kn_i``, ``kt_i`` the
     pair's stiffnesses (N/mm), ``mu_i`` its friction coefficient. Updates the pair's stick
-    history ``slip[r]`` and ``kt_used[r]`` (``r`` its pair-state row). Returns the stick energy (mJ) and ``d_fric`` (mJ) with the damping and
-    friction dissipation of the pair added and the work of the moment couple
+    history ``slip[r]`` and ``kt_used[r]`` (``r`` its pair-state row). Returns the stick
+    energy (mJ) and ``d_fric`` (mJ) with the damping and friction dissipation of the pair
+    added and the work of the moment couple
     ``c n (v_b - v_a) dt`` taken off.
     """
     inv_l, ex, ey, dx, dy, xi, tx, ty = frame

@@ -32,7 +32,9 @@ Contact (:mod:`sandrepro.contact`)
 ----------------------------------
 * wheel - rail top nodes: frictionless penalty; wheel - particle nodes: Coulomb mu;
 * node-to-segment (two-pass) between particle and rail and among fragments, with the
-  faces of deleted cohesive elements switched on as they appear;
+  faces of deleted cohesive elements switched on as they appear; a node holds up to
+  ``contact_masters_per_node`` (2) masters, so a node squeezed between two bodies is held
+  by both;
 * one penalty rule for every pair (wheel, rail, fragments), ``k_i = s m_i (2 / dt_i)^2``
   (N/mm) with ``m_i`` the node's physical mass, ``dt_i`` the stable increment of its
   stiffest triangle and ``s = contact_penalty_scale`` (1): about ``E t`` per node; a pair
