@@ -54,7 +54,7 @@ def test_default_target_builds_everything(root, tmp_path):
     for rule in ("figure_01", "figure_02", "figure_04", "figure_10", "figure_12", "report",
                  "build_start", "claims_table"):
         assert jobs[rule] == 1, rule
-    assert jobs["convergence_run"] == 36
+    assert jobs["convergence_run"] == 40  # 4 cases x 10 variants
     # the report's animations: the 2.00 mm cases, beside their adhesion curves
     assert jobs["animation"] == 2 and jobs["case_curve"] == 2
     assert "results/animations/size_2.00mm_braking.gif" in out.stdout
@@ -70,7 +70,7 @@ def test_convergence_reruns_each_case_with_its_overrides(root, tmp_path):
     _copy_workflow(root, tmp_path)
     out = _snakemake("-n", "-p", "convergence", cwd=tmp_path)
     assert out.returncode == 0, out.stdout + out.stderr
-    assert _job_counts(out.stdout)["convergence_run"] == 36
+    assert _job_counts(out.stdout)["convergence_run"] == 40
     # the variant's override; no ParaView series for a convergence run
     assert ("run size_0.71mm_traction --set simulation.wheel_speed=10000.0 --set "
             "outputs.paraview=false --no-progress --json "
@@ -272,7 +272,7 @@ def test_workflow_snakefile_runs_alone_like_the_root_entry_point(root, tmp_path)
     jobs = _job_counts(out.stdout)
     assert jobs["all"] == 1 and "default" not in jobs
     assert jobs["mesh_case"] == 21 and jobs["simulate"] == 17 and jobs["case_run"] == 21
-    assert jobs["convergence_run"] == 36 and jobs["report"] == 1 and jobs["claims_table"] == 1
+    assert jobs["convergence_run"] == 40 and jobs["report"] == 1 and jobs["claims_table"] == 1
 
 
 def test_report_embeds_the_configured_animations(root, tmp_path):
