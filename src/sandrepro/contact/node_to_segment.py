@@ -173,10 +173,10 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
         # past an end of a fragment face (by more than round-off): inside its triangle's
         # other edge at that end (``corner_side``; a node outside a convex corner, behind
         # the face's extended line only, is outside the body)
-        sa = node_group[seg_nodes[s, 0]]
-        sb = node_group[seg_nodes[s, 1]]
+        apart = not shares_group(node_group[seg_nodes[s, 0]], node_group[seg_nodes[s, 1]],
+                                 other_a, other_b)
         ok = (
-            (sa != other_a) & (sa != other_b) & (sb != other_a) & (sb != other_b)
+            apart
             & (over * over <= tol2 * l2)
             & ((over * over <= 1e-18 * l2) | (seg_class[s] == CLASS_RAIL)
                | (corner_side(seg_geom, s, px, py, dot > l2) >= 0.0))
@@ -193,14 +193,18 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
 
 
 @numba.njit(cache=True, inline="always")
+def shares_group(ga, gb, ha, hb):
+    """Whether the glue groups ``ga, gb`` of one segment's nodes meet ``ha, hb`` of another's
+    (-1 meets nothing)."""
+    return ga == ha or ga == hb or gb == ha or gb == hb
+
+
+@numba.njit(cache=True, inline="always")
 def same_surface(seg_nodes, node_group, s, t):
     """Whether segments ``s`` and ``t`` share a node, up to glue (``node_group``): the same
     face, or two faces of one surface meeting at a vertex."""
-    ga = node_group[seg_nodes[s, 0]]
-    gb = node_group[seg_nodes[s, 1]]
-    ha = node_group[seg_nodes[t, 0]]
-    hb = node_group[seg_nodes[t, 1]]
-    return ga == ha or ga == hb or gb == ha or gb == hb
+    return shares_group(node_group[seg_nodes[s, 0]], node_group[seg_nodes[s, 1]],
+                        node_group[seg_nodes[t, 0]], node_group[seg_nodes[t, 1]])
 
 
 @numba.njit(cache=True, inline="always")
