@@ -513,7 +513,8 @@ def test_the_narrow_phase_accepts_only_segments_within_the_pair_radius_less_the_
     for px, py in pts:
         s, _ = nearest_master(ptr, pairs, seg_cls, geom, 0, px, py, 0.0, 1.0,
                               capture * capture, ext_tol * ext_tol, True, -1, 0.0,
-                              np.array([[0, 1]], np.int64), np.arange(2), -1, -1)
+                              np.array([[0, 1]], np.int64), np.arange(2), -1, -1,
+                              np.full((1, 2), -1, np.int64), np.ones(1, np.bool_))
         if s == 0:
             accepted.append(math.sqrt(C.point_segment_distance2(px, py, ax, ay, bx, by)))
     assert len(accepted) > 1000
@@ -521,6 +522,58 @@ def test_the_narrow_phase_accepts_only_segments_within_the_pair_radius_less_the_
     if seg_class == C.CLASS_RAIL:  # a fragment face's corner test cuts the ends shorter
         assert accepted[0] == pytest.approx(0.995 * bound, rel=1e-9)  # both corners taken
         assert accepted[1] == pytest.approx(0.995 * bound, rel=1e-9)
+
+
+@pytest.mark.parametrize("free_side", [False, True])
+def test_a_node_across_a_free_side_of_the_face_triangle_does_not_press_the_face(free_side):
+    """Triangle a(0, 0), b(0.1, 0), c(0.05, 0.07), 54.5 deg at a. A node 0.002 mm outside
+    the middle of its edge c -> a is 0.036 mm behind the line of face a -> b and within
+    its extent. Across a glued (inactive) edge it is inside the body next door and presses
+    a -> b; across a free face (a crack) it is outside the body and must not (it read as
+    deep and took the whole penalty force at once). The copy of vertex a pressed
+    0.003 mm straight into the face (a crack's faces pressed together) is across c -> a
+    too, at the corner, and presses a -> b either way; so does a node inside the triangle."""
+    from sandrepro.contact.node_to_segment import nearest_master
+
+    a, b, c = (0.0, 0.0), (0.1, 0.0), (0.05, 0.07)
+    geom = np.array([[a[0], a[1], b[0] - a[0], b[1] - a[1], 0.01, c[0], c[1]]])
+    seg_nodes = np.array([[0, 1], [1, 2], [2, 0]], np.int64)
+    side = C.owner_edge_segments(seg_nodes, np.array([[0, 1, 2], [1, 2, 0], [2, 0, 1]]))
+    assert side[0].tolist() == [1, 2]
+    active = np.array([True, False, free_side])
+
+    def master(px, py):
+        s, _ = nearest_master(np.array([0, 1], np.int64), np.array([0], np.int64),
+                              np.array([C.CLASS_PARTICLE], np.int64), geom, 0, px, py, 0.0, 1.0,
+                              0.05 ** 2, 0.025 ** 2, True, -1, 0.0, seg_nodes, np.arange(3),
+                              -1, -1, side, active)
+        return s
+
+    def across_ca(px, py):  # < 0: outside the triangle across c -> a
+        return (a[0] - c[0]) * (py - c[1]) - (a[1] - c[1]) * (px - c[0])
+
+    out = np.hypot(0.07, 0.05)
+    beside = (0.025 - 0.002 * 0.07 / out, 0.035 + 0.002 * 0.05 / out)
+    assert across_ca(*beside) < 0.0 and across_ca(0.0, 0.003) < 0.0
+    assert master(*beside) == (-1 if free_side else 0)
+    assert master(0.0, 0.003) == 0
+    assert master(0.05, 0.02) == 0
+
+
+def test_owner_edge_segments_of_a_particle_are_the_triangle_edges():
+    """Every fragment face's two other edges are segments of the same triangle, counter-
+    clockwise after it (b -> c, c -> a); the rail's have none."""
+    pts = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float) * 0.1
+    mesh = insert_cohesive(pts, np.array([[0, 1, 2], [0, 2, 3]]))
+    seg = C.particle_segments(mesh)
+    side = C.owner_edge_segments(seg.nodes, seg.excl)
+    assert (side >= 0).all()
+    for s in range(seg.n):
+        a, b, c = seg.excl[s]
+        assert seg.nodes[side[s, 0]].tolist() == [b, c]
+        assert seg.nodes[side[s, 1]].tolist() == [c, a]
+    rail = C.rail_segments(np.array([[0, 1], [1, 2]]))
+    assert (C.owner_edge_segments(rail.nodes, rail.excl) == -1).all()
 
 
 def test_broad_phase_reports_overflow_with_the_needed_size():

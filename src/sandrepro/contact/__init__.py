@@ -59,6 +59,7 @@ from sandrepro.contact.surfaces import (
     CLASS_RAIL,
     Segments,
     default_class_tables,
+    owner_edge_segments,
     particle_segments,
     rail_segments,
 )
@@ -74,7 +75,8 @@ __all__ = [
     "META_SIZE", "ContactData", "Segments", "build_pairs",
     "build_pairs_grow", "contact_data", "coulomb_return_map", "default_class_tables",
     "find_root", "glue_groups", "glue_partners", "grow_pair_list", "join_sets",
-    "needs_rebuild", "pair_allowed", "pair_radius", "particle_segments", "point_segment_distance2",
+    "needs_rebuild", "owner_edge_segments", "pair_allowed", "pair_radius", "particle_segments",
+    "point_segment_distance2",
     "rail_segments", "release_stick", "search_radius", "segment_contact_forces",
     "segment_contact_step", "tributary_lengths", "update_segment_active",
     "wheel_contact_forces", "within_distance",

@@ -113,7 +113,8 @@ from sandrepro.contact.surfaces import CLASS_RAIL
 # ------------------------------------------------------------------ candidate choice
 @numba.njit(cache=True, inline="always")
 def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, capi2, tol2,
-                   faces, kept, kept_capi2, seg_nodes, node_group, other_a, other_b):
+                   faces, kept, kept_capi2, seg_nodes, node_group, other_a, other_b, seg_side,
+                   seg_active):
     """The segment slave ``k`` (at ``(px, py)``, normal ``(mx, my)``) contacts, or -1.
 
     A second master is searched with ``other_a``, ``other_b`` the glue groups
@@ -170,16 +171,16 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
         dot = dx * tx + dy * ty
         over = min(dot, 0.0) + max(dot - l2, 0.0)
         num = cross * cross + over * over
-        # past an end of a fragment face (by more than round-off): inside its triangle's
-        # other edge at that end (``corner_side``; a node outside a convex corner, behind
-        # the face's extended line only, is outside the body)
+        # a fragment face: on the body's side of its triangle's other edge at an end the
+        # node is past, and not across another edge that is a free face (:func:`owner_sides`)
+        allowed = owner_sides(seg_geom, seg_side, seg_active, s, px, py, dot, l2, over,
+                              -cross / math.sqrt(l2))
         apart = not shares_group(node_group[seg_nodes[s, 0]], node_group[seg_nodes[s, 1]],
                                  other_a, other_b)
         ok = (
             apart
             & (over * over <= tol2 * l2)
-            & ((over * over <= 1e-18 * l2) | (seg_class[s] == CLASS_RAIL)
-               | (corner_side(seg_geom, s, px, py, dot > l2) >= 0.0))
+            & ((seg_class[s] == CLASS_RAIL) | allowed)
             & ((vx * vx + vy * vy) * l2 > cross * cross)
             & ((mx * ty - my * tx <= 0.0) | (seg_class[s] == CLASS_RAIL) | (s == kept))
             & (faces | (seg_class[s] == CLASS_RAIL))
@@ -233,6 +234,58 @@ def corner_side(seg_geom, s, px, py, past_b):
         return 1.0
     ox, oy, ux, uy = end_edge(seg_geom, s, past_b)
     return ux * (py - oy) - uy * (px - ox)
+
+
+@numba.njit(cache=True, inline="always")
+def beside_free_side(seg_geom, s, px, py, at_b, pen):
+    """Whether a node at ``(px, py)``, ``pen`` (mm) behind the line of fragment face
+    ``s = a -> b`` and across its owner triangle's other edge at ``b`` (``at_b``) or ``a``,
+    lies beside that edge rather than at the shared corner: its distance from the corner
+    along the edge is more than ``pen``. A node pressed straight into the face at its
+    corner (the copy of the vertex across a crack, ``pen`` behind it) is ``pen sin(angle)``
+    along the edge, never more than ``pen``; a node in a crack beside the middle of the
+    edge is farther along it than it is deep.
+    """
+    if at_b:
+        vx = seg_geom[s, 0] + seg_geom[s, 2]
+        vy = seg_geom[s, 1] + seg_geom[s, 3]
+    else:
+        vx = seg_geom[s, 0]
+        vy = seg_geom[s, 1]
+    wx = seg_geom[s, 5] - vx
+    wy = seg_geom[s, 6] - vy
+    w = math.sqrt(wx * wx + wy * wy)
+    return w > 0.0 and (px - vx) * wx + (py - vy) * wy > pen * w
+
+
+@numba.njit(cache=True, inline="always")
+def owner_sides(seg_geom, seg_side, seg_active, s, px, py, dot, l2, over, pen):
+    """What the owner triangle ``(a, b, c)`` of fragment face ``s = a -> b`` tells of a node
+    at ``(px, py)``, ``pen`` (mm) behind the face's line: whether the node may press it.
+
+    It may when it is on the inner side (:func:`corner_side`) of the triangle's other
+    edge at an end it is past (``dot`` along the face, mm^2, beyond ``l2`` or below 0 by
+    more than round-off, ``over``: a node outside a convex corner, behind the face's
+    extended line only, is outside the body), and not across another edge that is a free
+    face itself (``seg_side``, active in ``seg_active``) beside it
+    (:func:`beside_free_side`): such a node is outside the triangle's body, however far
+    behind the line of ``s`` it is (a node in a crack beside the triangle's edge
+    ``c -> a`` read as 0.05 mm deep behind ``a -> b`` where the triangle's angle at ``a``
+    is acute, and was thrown out with the whole penalty force).
+    """
+    cs_b = corner_side(seg_geom, s, px, py, True)
+    cs_a = corner_side(seg_geom, s, px, py, False)
+    past = over * over > 1e-18 * l2
+    allowed = True
+    for side in range(2):  # 0: the edge b -> c at b; 1: the edge c -> a at a
+        at_b = side == 0
+        if (cs_b if at_b else cs_a) < 0.0:
+            t = seg_side[s, side]
+            if past and (dot > l2) == at_b:
+                allowed = False
+            elif t >= 0 and seg_active[t] and beside_free_side(seg_geom, s, px, py, at_b, pen):
+                allowed = False
+    return allowed
 
 
 @numba.njit(cache=True, inline="always")
@@ -585,7 +638,7 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
     k_class, k_scale, k_seg, kt_seg, mu_matrix = (cd.k_class, cd.k_scale, cd.k_seg, cd.kt_seg,
                                                   cd.mu_matrix)
     k_master, k_node, pen_off, seg_fresh = cd.k_master, cd.k_node, cd.pen_off, cd.seg_fresh
-    node_group = cd.node_group
+    node_group, seg_side, seg_active = cd.node_group, cd.seg_side, cd.seg_active
     last_seg = cd.last_seg
     e_pen_last = cd.e_pen_last
     e_released = 0.0
@@ -593,7 +646,7 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
     first_call = cd.meta[META_FRESH] == 1
     pickup_depth = cd.pickup_depth
     capi2, damping_ratio = cd.capture * cd.capture, cd.contact_damping
-    segment_geometry(x, seg_nodes, cd.seg_active, seg_excl, cd.seg_list, n_list, seg_geom)
+    segment_geometry(x, seg_nodes, seg_active, seg_excl, cd.seg_list, n_list, seg_geom)
     slave_normals(x, seg_nodes, cd.seg_list, n_list, slave_nodes, n_slaves, node_normal)
     tol2 = cd.ext_tol * cd.ext_tol
     max_pen = 0.0
@@ -621,7 +674,8 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
                 s, l2 = nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py,
                                        node_normal[i, 0], node_normal[i, 1], capi2, tol2,
                                        k_seg[i] > 0.0, last_seg[r], (cd.capture + pen_off[r]) ** 2,
-                                       seg_nodes, node_group, other_a, other_b)
+                                       seg_nodes, node_group, other_a, other_b,
+                                       seg_side, seg_active)
             if slot == 0 and masters > 1 and s >= 0 and s != last_seg[i] and (
                     s == last_seg[i + n] or (last_seg[i + n] < 0 and last_seg[i] >= 0 and not
                                              same_surface(seg_nodes, node_group, s, last_seg[i]))):
@@ -630,7 +684,7 @@ def segment_contact_forces(x, v, dt, cd, force, mass):
                 # on there); the next face of the same surface takes the pair over in its slot
                 swap_pair_rows(slip, kt_used, last_pen, last_seg, pen_off, e_pen_last, i, i + n)
             if s < 0:
-                if last_seg[r] >= 0 and left_the_face(seg_geom, cd.seg_active, last_seg[r], px,
+                if last_seg[r] >= 0 and left_the_face(seg_geom, seg_active, last_seg[r], px,
                                                       py, pen_off[r]):
                     e_pen_last[r] = 0.0  # separated: the spring's energy is the node's motion now
                 d_fric, released = release_pair(slip, kt_used, last_pen, last_seg, pen_off,

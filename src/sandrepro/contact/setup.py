@@ -12,7 +12,7 @@ from collections import namedtuple
 import numpy as np
 
 from sandrepro.contact.broad_phase import pair_work_arrays
-from sandrepro.contact.surfaces import Segments
+from sandrepro.contact.surfaces import Segments, owner_edge_segments
 
 #: Every array (and the few numbers) of the contact of one model, n nodes.
 #:
@@ -34,7 +34,9 @@ from sandrepro.contact.surfaces import Segments
 #:
 #: Surfaces (:class:`~sandrepro.contact.surfaces.Segments`): ``seg_nodes``,
 #: ``seg_active``, ``seg_fresh`` (faces that appeared at the last deletion), ``seg_excl``,
-#: ``seg_class``, ``seg_cohesive``, ``node_class``; class
+#: ``seg_side`` (the segments on the owner triangle's other edges,
+#: :func:`~sandrepro.contact.surfaces.owner_edge_segments`), ``seg_class``,
+#: ``seg_cohesive``, ``node_class``; class
 #: tables ``contact_on``, ``mu_matrix``, ``k_class`` (penalty factor per class pair); glue
 #: ``node_group`` (:func:`~sandrepro.contact.glue.glue_groups`), ``glue`` (direct partners,
 #: :func:`~sandrepro.contact.glue.glue_partners`), ``coh_alive`` (intact cohesive elements).
@@ -53,7 +55,7 @@ ContactData = namedtuple(
     "wheel_nodes coef_node k_node kt_node mu_node slip_wheel "
     "coef_seg k_seg kt_seg k_master k_scale l_trib kt_used last_pen last_seg pen_off e_pen_last "
     "slip_seg "
-    "seg_nodes seg_active seg_fresh seg_excl seg_class seg_cohesive node_class "
+    "seg_nodes seg_active seg_fresh seg_excl seg_side seg_class seg_cohesive node_class "
     "contact_on mu_matrix k_class node_group glue coh_alive "
     "capture ext_tol skin cell_size contact_damping pickup_depth masters "
     "node_mark cell_start cell_fill cell_items seg_list seg_geom node_normal slave_nodes "
@@ -113,6 +115,7 @@ def _surface_fields(segments: Segments, seg_active, node_class: np.ndarray) -> d
         seg_active=np.array(seg_active, dtype=np.bool_),
         seg_fresh=np.zeros(segments.n, dtype=np.bool_),
         seg_excl=np.array(segments.excl, dtype=np.int64),
+        seg_side=owner_edge_segments(segments.nodes, segments.excl),
         seg_class=np.array(segments.cls, dtype=np.int64),
         seg_cohesive=np.array(segments.cohesive, dtype=np.int64),
         node_class=node_class,

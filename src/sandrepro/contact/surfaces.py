@@ -105,6 +105,25 @@ def particle_segments(
     )
 
 
+def owner_edge_segments(nodes: np.ndarray, excl: np.ndarray) -> np.ndarray:
+    """The segments on the owner triangle's other two edges of each segment, (n_seg, 2) int64.
+
+    For ``s = a -> b`` with opposite vertex ``c`` (``excl[s, 2]``): the segment ``b -> c``
+    (the edge at ``b``) and ``c -> a`` (the edge at ``a``), the triangle's own edges being
+    counter-clockwise in it like ``s``; -1 where there is none (the rail, or an edge that is
+    not a segment).
+    """
+    nodes = np.asarray(nodes, np.int64)
+    excl = np.asarray(excl, np.int64)
+    index = {(int(a), int(b)): k for k, (a, b) in enumerate(nodes)}
+    side = np.full((nodes.shape[0], 2), -1, np.int64)
+    for k, (a, b, c) in enumerate(excl):
+        if c >= 0:
+            side[k, 0] = index.get((int(b), int(c)), -1)
+            side[k, 1] = index.get((int(c), int(a)), -1)
+    return side
+
+
 def rail_segments(top_edges: np.ndarray, node_offset: int = 0, cls: int = CLASS_RAIL) -> Segments:
     """Contact segments of the rail top (``RailMesh.top_edges``, rail on their left)."""
     e = np.asarray(top_edges, np.int64) + node_offset
