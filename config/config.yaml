@@ -60,6 +60,7 @@ simulation:                   # open choices of the explicit run (docs/wheel_rai
   contact_capture: 0.05       # mm, deepest penetration a node-segment pair is taken at
   contact_pickup_depth: 0.001 # mm, a penetration jump past this is a force-free offset (null: never; docs/contact.md)
   contact_masters_per_node: 2 # faces a node may press at once (2: squeezed between two bodies, held by both; docs/contact.md)
+  contact_free_sides: false   # contact rule 6: not across a free face of the face's triangle (an experiment, off; docs/contact.md)
   contact_skin: 0.02          # mm, Verlet skin of the contact search
   subcycling_levels: 4        # rail nodes step at up to 2^4 increments where their triangles allow (0: off; docs/solver.md, docs/performance.md)
   output_interval: 0.25       # mm of travel between history rows

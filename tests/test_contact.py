@@ -574,6 +574,12 @@ def test_owner_edge_segments_of_a_particle_are_the_triangle_edges():
         assert seg.nodes[side[s, 1]].tolist() == [c, a]
     rail = C.rail_segments(np.array([[0, 1], [1, 2]]))
     assert (C.owner_edge_segments(rail.nodes, rail.excl) == -1).all()
+    on, mu = C.default_class_tables()
+    for free_sides in (False, True):  # the rule is off unless asked for: no sides then
+        cd = C.contact_data(node_class=np.ones(mesh.n_nodes, np.int64), segments=seg,
+                            contact_on=on, mu_matrix=mu, capture=0.05, ext_tol=0.025,
+                            skin=0.02, free_sides=free_sides)
+        np.testing.assert_array_equal(cd.seg_side, side if free_sides else -1)
 
 
 def test_broad_phase_reports_overflow_with_the_needed_size():
@@ -640,13 +646,14 @@ def diamond(delta):
     return mesh, x, top
 
 
-def particle_scene(mesh, x, alive, force_all_active=False, k=1e5):
+def particle_scene(mesh, x, alive, force_all_active=False, k=1e5, **options):
     alive = np.asarray(alive, np.bool_)
     seg = C.particle_segments(mesh)
     active = np.ones(seg.n, np.bool_) if force_all_active else seg.active(alive)
     group = np.zeros((mesh.n_nodes, 2), np.int64)
     C.glue_partners(mesh.cohesive, alive, group)
-    return Scene(x, seg, np.ones(mesh.n_nodes, np.int64), active=active, group=group, k=k)
+    return Scene(x, seg, np.ones(mesh.n_nodes, np.int64), active=active, group=group, k=k,
+                 **options)
 
 
 @pytest.mark.parametrize("force_all_active", [False, True])
@@ -659,10 +666,14 @@ def test_intact_cohesive_faces_do_not_contact(force_all_active):
     assert n_act == 0 and pen == 0.0 and np.all(f == 0.0)
 
 
-def test_faces_of_deleted_cohesive_element_contact():
+@pytest.mark.parametrize("free_sides", [False, True])
+def test_faces_of_deleted_cohesive_element_contact(free_sides):
+    """Also with contact rule 6 (``free_sides``): the end nodes of the pressed faces are
+    across the free outer edges of the other triangle, at its corners, and still press."""
     delta, k = 0.002, 1e5
     mesh, x, top = diamond(delta)
-    s = particle_scene(mesh, x, [False], k=k)
+    s = particle_scene(mesh, x, [False], k=k, free_sides=free_sides)
+    assert (s.cd.seg_side >= 0).all() == free_sides
     assert s.cd.seg_active.all()
     s.build()
     f, pen, n_act = s.forces()

@@ -133,6 +133,10 @@ properties:
         enum: [1, 2]
         default: 2
         description: "faces a node-to-segment slave may press at once: 2, a node squeezed between two bodies is held by both (docs/contact.md); 1, the nearest only (the model before session 19)"
+      contact_free_sides:
+        type: boolean
+        default: false
+        description: "contact rule 6 (docs/contact.md): a node across a free face of a fragment face's triangle, beside that edge, does not press the face; off by default (session 20: it halves the pick-up work but moved the 0.71 mm traction peak by -18 % and the braking run stopped at 81.7 mm)"
       contact_skin: {type: number, exclusiveMinimum: 0, default: 0.02, description: "mm"}
       subcycling_levels:
         type: integer

@@ -173,8 +173,7 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
         num = cross * cross + over * over
         # a fragment face: on the body's side of its triangle's other edge at an end the
         # node is past, and not across another edge that is a free face (:func:`owner_sides`)
-        allowed = owner_sides(seg_geom, seg_side, seg_active, s, px, py, dot, l2, over,
-                              -cross / math.sqrt(l2))
+        allowed = owner_sides(seg_geom, seg_side, seg_active, s, px, py, dot, l2, over, cross)
         apart = not shares_group(node_group[seg_nodes[s, 0]], node_group[seg_nodes[s, 1]],
                                  other_a, other_b)
         ok = (
@@ -259,9 +258,10 @@ def beside_free_side(seg_geom, s, px, py, at_b, pen):
 
 
 @numba.njit(cache=True, inline="always")
-def owner_sides(seg_geom, seg_side, seg_active, s, px, py, dot, l2, over, pen):
+def owner_sides(seg_geom, seg_side, seg_active, s, px, py, dot, l2, over, cross):
     """What the owner triangle ``(a, b, c)`` of fragment face ``s = a -> b`` tells of a node
-    at ``(px, py)``, ``pen`` (mm) behind the face's line: whether the node may press it.
+    at ``(px, py)`` behind the face's line (``cross = -depth L``, mm^2): whether the node
+    may press it.
 
     It may when it is on the inner side (:func:`corner_side`) of the triangle's other
     edge at an end it is past (``dot`` along the face, mm^2, beyond ``l2`` or below 0 by
@@ -283,7 +283,8 @@ def owner_sides(seg_geom, seg_side, seg_active, s, px, py, dot, l2, over, pen):
             t = seg_side[s, side]
             if past and (dot > l2) == at_b:
                 allowed = False
-            elif t >= 0 and seg_active[t] and beside_free_side(seg_geom, s, px, py, at_b, pen):
+            elif t >= 0 and seg_active[t] and beside_free_side(seg_geom, s, px, py, at_b,
+                                                               -cross / math.sqrt(l2)):
                 allowed = False
     return allowed
 

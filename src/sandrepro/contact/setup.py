@@ -35,7 +35,8 @@ from sandrepro.contact.surfaces import Segments, owner_edge_segments
 #: Surfaces (:class:`~sandrepro.contact.surfaces.Segments`): ``seg_nodes``,
 #: ``seg_active``, ``seg_fresh`` (faces that appeared at the last deletion), ``seg_excl``,
 #: ``seg_side`` (the segments on the owner triangle's other edges,
-#: :func:`~sandrepro.contact.surfaces.owner_edge_segments`), ``seg_class``,
+#: :func:`~sandrepro.contact.surfaces.owner_edge_segments`; all -1 unless ``free_sides``),
+#: ``seg_class``,
 #: ``seg_cohesive``, ``node_class``; class
 #: tables ``contact_on``, ``mu_matrix``, ``k_class`` (penalty factor per class pair); glue
 #: ``node_group`` (:func:`~sandrepro.contact.glue.glue_groups`), ``glue`` (direct partners,
@@ -106,8 +107,9 @@ def _segment_penalty_fields(n: int, coef_seg, k_seg, kt_seg, k_master) -> dict:
     )
 
 
-def _surface_fields(segments: Segments, seg_active, node_class: np.ndarray) -> dict:
-    """The segment arrays and the node classes."""
+def _surface_fields(segments: Segments, seg_active, node_class: np.ndarray,
+                    free_sides: bool) -> dict:
+    """The segment arrays and the node classes (``seg_side`` all -1 without ``free_sides``)."""
     if seg_active is None:
         seg_active = segments.active()
     return dict(
@@ -115,7 +117,8 @@ def _surface_fields(segments: Segments, seg_active, node_class: np.ndarray) -> d
         seg_active=np.array(seg_active, dtype=np.bool_),
         seg_fresh=np.zeros(segments.n, dtype=np.bool_),
         seg_excl=np.array(segments.excl, dtype=np.int64),
-        seg_side=owner_edge_segments(segments.nodes, segments.excl),
+        seg_side=(owner_edge_segments(segments.nodes, segments.excl) if free_sides
+                  else np.full((segments.n, 2), -1, np.int64)),
         seg_class=np.array(segments.cls, dtype=np.int64),
         seg_cohesive=np.array(segments.cohesive, dtype=np.int64),
         node_class=node_class,
@@ -169,6 +172,7 @@ def contact_data(
     damping_ratio: float = 0.0,
     pickup_depth: float = np.inf,
     masters: int = MAX_MASTERS,
+    free_sides: bool = False,
     cell_size: float = 0.0,
     pairs_per_node: int = 16,
     items_per_segment: int = 16,
@@ -214,6 +218,10 @@ def contact_data(
     masters : int
         Masters a node may press at once: 2 (default), a node squeezed between two bodies
         is held by both; 1, the nearest only (the model before session 19).
+    free_sides : bool
+        Contact rule 6 (docs/contact.md): a node across a free face of a fragment face's
+        triangle, beside that edge, does not press the face (``seg_side``); default False
+        (``seg_side`` all -1: the rule never acts).
     cell_size : float
         Cell size of the pair search, mm; 0 picks it at each build.
     pairs_per_node, items_per_segment, max_cells : int
@@ -229,7 +237,7 @@ def contact_data(
     return ContactData(
         **_wheel_fields(n, wheel_nodes, coef_node, mu_node, k_node, kt_node),
         **_segment_penalty_fields(n, coef_seg, k_seg, kt_seg, k_master),
-        **_surface_fields(segments, seg_active, node_class),
+        **_surface_fields(segments, seg_active, node_class, free_sides),
         **_table_and_glue_fields(n, contact_on, mu_matrix, k_class, glue, n_cohesive),
         capture=float(capture),
         ext_tol=float(ext_tol),

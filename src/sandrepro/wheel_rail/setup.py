@@ -265,6 +265,7 @@ def _contact_data(config, sim, rail, pm, nodes, coh, solver, penalty, zeta) -> t
         pickup_depth=(np.inf if sim["contact_pickup_depth"] is None
                       else float(sim["contact_pickup_depth"])),
         masters=int(sim["contact_masters_per_node"]),
+        free_sides=bool(sim["contact_free_sides"]),
     )
     refresh_surfaces(nodes, coh_conn, np.zeros(coh.shape[0], np.bool_), cd)
     return cd
