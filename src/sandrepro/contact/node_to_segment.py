@@ -141,7 +141,9 @@ def nearest_master(pair_ptr, pair_seg, seg_class, seg_geom, k, px, py, mx, my, c
     outside of or deeper behind than the capture is skipped before the other tests (most
     candidates are; 0.83 of the time of the node-to-segment forces on the crushed 2.00 mm
     particle, the same choice); the rest of the selection runs without data-dependent
-    branches: ``cross = g L``, ``dot`` along ``L``, distances ``num / l2`` compared by
+    branches (but for the triangle-side test :func:`owner_sides`, which ``seg_side`` (the
+    segments on the face triangle's other edges, -1 unless contact rule 6 is on) and
+    ``seg_active`` feed): ``cross = g L``, ``dot`` along ``L``, distances ``num / l2`` compared by
     cross-multiplication. (The hot helpers take arrays, not the contact tuple:
     numba counts a reference for every array of a tuple passed to a function.)
     """

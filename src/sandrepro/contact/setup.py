@@ -36,8 +36,7 @@ from sandrepro.contact.surfaces import Segments, owner_edge_segments
 #: ``seg_active``, ``seg_fresh`` (faces that appeared at the last deletion), ``seg_excl``,
 #: ``seg_side`` (the segments on the owner triangle's other edges,
 #: :func:`~sandrepro.contact.surfaces.owner_edge_segments`; all -1 unless ``free_sides``),
-#: ``seg_class``,
-#: ``seg_cohesive``, ``node_class``; class
+#: ``seg_class``, ``seg_cohesive``, ``node_class``; class
 #: tables ``contact_on``, ``mu_matrix``, ``k_class`` (penalty factor per class pair); glue
 #: ``node_group`` (:func:`~sandrepro.contact.glue.glue_groups`), ``glue`` (direct partners,
 #: :func:`~sandrepro.contact.glue.glue_partners`), ``coh_alive`` (intact cohesive elements).
