@@ -275,18 +275,17 @@ def owner_sides(seg_geom, seg_side, seg_active, s, px, py, dot, l2, over, cross)
     ``c -> a`` read as 0.05 mm deep behind ``a -> b`` where the triangle's angle at ``a``
     is acute, and was thrown out with the whole penalty force).
     """
-    cs_b = corner_side(seg_geom, s, px, py, True)
-    cs_a = corner_side(seg_geom, s, px, py, False)
     past = over * over > 1e-18 * l2
     allowed = True
     for side in range(2):  # 0: the edge b -> c at b; 1: the edge c -> a at a
         at_b = side == 0
-        if (cs_b if at_b else cs_a) < 0.0:
-            t = seg_side[s, side]
-            if past and (dot > l2) == at_b:
-                allowed = False
-            elif t >= 0 and seg_active[t] and beside_free_side(seg_geom, s, px, py, at_b,
-                                                               -cross / math.sqrt(l2)):
+        t = seg_side[s, side]
+        past_here = past and (dot > l2) == at_b
+        # the edge's side is computed only where it matters (past that end, or a free edge)
+        if (past_here or (t >= 0 and seg_active[t])) and corner_side(
+                seg_geom, s, px, py, at_b) < 0.0:
+            if past_here or beside_free_side(seg_geom, s, px, py, at_b,
+                                             -cross / math.sqrt(l2)):
                 allowed = False
     return allowed
 
